@@ -1,0 +1,32 @@
+# patchpanel: an occam/transputer CSP runtime and the Yale Spatial Juggler on it.
+cmake_minimum_required(VERSION 3.25)
+project(patchpanel LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  # -O2 -g: the speed the benchmarks quote, with symbols for perf and gdb.
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+# -DPATCHPANEL_SANITIZE=address,undefined (or thread) builds everything instrumented.
+set(PATCHPANEL_SANITIZE "" CACHE STRING "sanitizers to build with, e.g. address,undefined")
+if(PATCHPANEL_SANITIZE)
+  add_compile_options(-fsanitize=${PATCHPANEL_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${PATCHPANEL_SANITIZE})
+endif()
+add_compile_options(-Wall -Wextra)
+
+find_package(fmt REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(doctest REQUIRED)
+find_package(benchmark QUIET)
+
+add_subdirectory(csp)
+add_subdirectory(tools)
+
+enable_testing()
+add_subdirectory(tests)

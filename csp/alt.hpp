@@ -1,0 +1,272 @@
+// csp/alt.hpp: ALT and PRI ALT over input, output, timer and SKIP guards.
+//
+//   const std::size_t i = co_await csp::pri_alt(
+//       csp::on(stop, [&](csp::Signal) { running = false; }),
+//       csp::on(command, [&](const Torque& t) { apply(t); }).when(armed),
+//       csp::after(deadline, [&] { torque_off(); }));
+//
+// An ALT runs in three passes:
+//   pass 1 - look for a ready guard (enabled, and its partner there, its time come,
+//            or SKIP): PRI ALT looks in the order written, a fair ALT starts after
+//            the guard it chose last time; the first found is taken without waiting;
+//   pass 2 - otherwise register every enabled guard with its channel or timer and wait;
+//            the first partner to arrive, or the first timer due, chooses its guard;
+//   pass 3 - withdraw every guard, then run the chosen guard's body.
+// co_await returns the index of the chosen guard, in the order written. Bodies are
+// plain functions; a body that has to communicate sets state for the code after.
+// An ALT with no enabled guard waits for ever (occam's STOP).
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <tuple>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+#include "csp/channel.hpp"
+#include "csp/kernel.hpp"
+
+namespace csp {
+
+/// One guard of an ALT.
+struct GuardBase {
+  bool enabled_ = true;
+  virtual ~GuardBase() = default;
+  /// Whether taking this guard now needs no waiting.
+  virtual bool ready(const Kernel& k, const ProcessState& p) const = 0;
+  /// Completes the guard's communication now; requires ready().
+  virtual void commit() = 0;
+  virtual void enable(AltState* alt, int index, Kernel& k, const ProcessState& p) = 0;
+  virtual void disable(AltState* alt, Kernel& k) = 0;
+  virtual void run_body() = 0;
+  virtual std::string describe() const = 0;
+  /// The channel of an input or output guard, else nullptr.
+  virtual const ChannelCore* channel() const { return nullptr; }
+  /// Whether the guard reads its channel (input) rather than writes it.
+  virtual bool reads() const { return false; }
+};
+
+namespace detail {
+struct NoBody {};
+
+template <class F, class... A>
+void call_body(F& f, A&&... a) {
+  if constexpr (std::is_same_v<F, NoBody>) {
+  } else if constexpr (std::is_invocable_v<F&, A...>) {
+    f(std::forward<A>(a)...);
+  } else {
+    f();
+  }
+}
+
+template <class D>
+struct Guard : GuardBase {
+  /// The guard's boolean pre-condition (occam's `cond & c ? x`).
+  D&& when(bool condition) && {
+    enabled_ = condition;
+    return std::move(static_cast<D&>(*this));
+  }
+};
+}  // namespace detail
+
+/// Input guard: ready when a writer is waiting (or a message has arrived on the link).
+template <class T, class F>
+struct InputGuard final : detail::Guard<InputGuard<T, F>> {
+  InputGuard(Channel<T>* c, F f) : ch(c), body(std::move(f)) {}
+  InputGuard(InputGuard&& o) noexcept : detail::Guard<InputGuard>(o), ch(o.ch), body(std::move(o.body)) {}
+  Channel<T>* ch;
+  F body;
+  std::optional<T> slot;
+
+  bool ready(const Kernel&, const ProcessState&) const override { return ch->input_ready(); }
+  void commit() override { ch->take(slot); }
+  void enable(AltState* alt, int i, Kernel&, const ProcessState&) override {
+    ch->enable_input(alt, &slot, i);
+  }
+  void disable(AltState* alt, Kernel&) override { ch->disable(alt); }
+  void run_body() override { detail::call_body(body, std::move(*slot)); }
+  std::string describe() const override { return "input '" + ch->name() + "'"; }
+  const ChannelCore* channel() const override { return ch; }
+  bool reads() const override { return true; }
+};
+
+/// Output guard: ready when the reader is waiting. Local channels only.
+template <class T, class F>
+struct OutputGuard final : detail::Guard<OutputGuard<T, F>> {
+  OutputGuard(Channel<T>* c, T v, F f) : ch(c), value(std::move(v)), body(std::move(f)) {}
+  Channel<T>* ch;
+  T value;
+  F body;
+
+  bool ready(const Kernel&, const ProcessState&) const override { return ch->output_ready(); }
+  void commit() override { ch->give(value); }
+  void enable(AltState* alt, int i, Kernel&, const ProcessState&) override {
+    ch->enable_output(alt, &value, i);
+  }
+  void disable(AltState* alt, Kernel&) override { ch->disable(alt); }
+  void run_body() override { detail::call_body(body); }
+  std::string describe() const override { return "output '" + ch->name() + "'"; }
+  const ChannelCore* channel() const override { return ch; }
+};
+
+/// Timer guard: ready at the first TIMER tick at or after `at`.
+template <class F>
+struct TimerGuard final : detail::Guard<TimerGuard<F>> {
+  TimerGuard(Time t, F f) : at(t), body(std::move(f)) {}
+  TimerGuard(TimerGuard&& o) noexcept : detail::Guard<TimerGuard>(o), at(o.at), body(std::move(o.body)) {}
+  Time at;
+  F body;
+  struct Wake final : Event {
+    AltState* alt = nullptr;
+    int index = 0;
+    void fire(Kernel&) override {
+      if (!alt->woken) alt->force(index);
+    }
+  } wake;
+
+  Time due(const ProcessState& p) const { return round_up(at, p.processor_->tick(p.priority_)); }
+  bool ready(const Kernel& k, const ProcessState& p) const override { return due(p) <= k.now(); }
+  void commit() override {}
+  void enable(AltState* alt, int i, Kernel& k, const ProcessState& p) override {
+    wake.alt = alt;
+    wake.index = i;
+    k.schedule(&wake, due(p));
+  }
+  void disable(AltState*, Kernel& k) override { k.cancel(&wake); }
+  void run_body() override { detail::call_body(body); }
+  std::string describe() const override { return "timer at " + std::to_string(at) + " ns"; }
+};
+
+/// SKIP guard: always ready.
+template <class F>
+struct SkipGuard final : detail::Guard<SkipGuard<F>> {
+  explicit SkipGuard(F f) : body(std::move(f)) {}
+  F body;
+  bool ready(const Kernel&, const ProcessState&) const override { return true; }
+  void commit() override {}
+  void enable(AltState*, int, Kernel&, const ProcessState&) override {}
+  void disable(AltState*, Kernel&) override {}
+  void run_body() override { detail::call_body(body); }
+  std::string describe() const override { return "SKIP"; }
+};
+
+/// `c ? x` as a guard; `body(x)` runs if it is chosen.
+template <class T, class F = detail::NoBody>
+InputGuard<T, F> on(const In<T>& in, F body = {}) {
+  return InputGuard<T, F>(&in.channel(), std::move(body));
+}
+/// `c ! v` as a guard; `body()` runs once the reader has taken v.
+template <class T, class F = detail::NoBody>
+OutputGuard<T, F> send(const Out<T>& out, T value, F body = {}) {
+  return OutputGuard<T, F>(&out.channel(), std::move(value), std::move(body));
+}
+/// `TIM ? AFTER t` as a guard.
+template <class F = detail::NoBody>
+TimerGuard<F> after(Time t, F body = {}) {
+  return TimerGuard<F>(t, std::move(body));
+}
+/// `SKIP` as a guard.
+template <class F = detail::NoBody>
+SkipGuard<F> skip(F body = {}) {
+  return SkipGuard<F>(std::move(body));
+}
+
+namespace detail {
+
+/// The three passes of an ALT over an array of guards (alt.cpp).
+class AltRun {
+ protected:
+  bool pass1(GuardBase* const* g, std::size_t n, bool fair);
+  void pass2(GuardBase* const* g, std::size_t n);
+  std::size_t pass3(GuardBase* const* g, std::size_t n, bool fair);
+
+  AltState state_;
+  int chosen_ = -1;
+  bool suspended_ = false;
+};
+
+template <bool Fair, class... G>
+class AltAwaiter : AltRun {
+ public:
+  static constexpr std::size_t kN = sizeof...(G);
+  explicit AltAwaiter(G&&... g) : guards_(std::move(g)...) {}
+  AltAwaiter(const AltAwaiter&) = delete;
+
+  bool await_ready() {
+    std::apply([this](auto&... g) {
+      std::size_t i = 0;
+      ((ptrs_[i++] = &g), ...);
+    }, guards_);
+    return pass1(ptrs_.data(), kN, Fair);
+  }
+  void await_suspend(std::coroutine_handle<>) { pass2(ptrs_.data(), kN); }
+  std::size_t await_resume() {
+    const std::size_t i = pass3(ptrs_.data(), kN, Fair);
+    ptrs_[i]->run_body();
+    return i;
+  }
+
+ private:
+  std::tuple<G...> guards_;
+  std::array<GuardBase*, kN> ptrs_{};
+};
+
+/// ALT i = 0 FOR n: c[i] ? x, over a vector of inputs.
+template <bool Fair, class T>
+class ReplicatedAlt : AltRun {
+ public:
+  explicit ReplicatedAlt(const std::vector<In<T>>& ins) {
+    guards_.reserve(ins.size());
+    for (const In<T>& in : ins) guards_.emplace_back(&in.channel(), NoBody{});
+  }
+  ReplicatedAlt(const ReplicatedAlt&) = delete;
+
+  bool await_ready() {
+    ptrs_.reserve(guards_.size());
+    for (auto& g : guards_) ptrs_.push_back(&g);
+    return pass1(ptrs_.data(), ptrs_.size(), Fair);
+  }
+  void await_suspend(std::coroutine_handle<>) { pass2(ptrs_.data(), ptrs_.size()); }
+  /// The index of the channel read, and its value.
+  std::pair<std::size_t, T> await_resume() {
+    const std::size_t i = pass3(ptrs_.data(), ptrs_.size(), Fair);
+    return {i, std::move(*guards_[i].slot)};
+  }
+
+ private:
+  std::vector<InputGuard<T, NoBody>> guards_;
+  std::vector<GuardBase*> ptrs_;
+};
+
+}  // namespace detail
+
+/// PRI ALT: when several guards are ready, the first written wins.
+template <class... G>
+[[nodiscard]] detail::AltAwaiter<false, std::remove_cvref_t<G>...> pri_alt(G&&... g) {
+  static_assert(sizeof...(G) > 0, "pri_alt needs at least one guard");
+  return detail::AltAwaiter<false, std::remove_cvref_t<G>...>(std::move(g)...);
+}
+/// ALT, fair: a guard that stays ready is chosen within one round of the others.
+template <class... G>
+[[nodiscard]] detail::AltAwaiter<true, std::remove_cvref_t<G>...> alt(G&&... g) {
+  static_assert(sizeof...(G) > 0, "alt needs at least one guard");
+  return detail::AltAwaiter<true, std::remove_cvref_t<G>...>(std::move(g)...);
+}
+
+}  // namespace csp
+
+namespace csp {
+/// PRI ALT i = 0 FOR n: reads from the first ready input; returns {i, value}.
+template <class T>
+[[nodiscard]] detail::ReplicatedAlt<false, T> pri_alt_read(const std::vector<In<T>>& ins) {
+  return detail::ReplicatedAlt<false, T>(ins);
+}
+/// Fair ALT i = 0 FOR n: reads from a ready input; returns {i, value}.
+template <class T>
+[[nodiscard]] detail::ReplicatedAlt<true, T> alt_read(const std::vector<In<T>>& ins) {
+  return detail::ReplicatedAlt<true, T>(ins);
+}
+}  // namespace csp

@@ -1,0 +1,301 @@
+// csp/channel.hpp: occam channels: typed, one-to-one, synchronous rendezvous.
+//
+// A channel has at most one waiting reader and one waiting writer. Invariants:
+//   - a plain (non-ALT) reader and a plain writer are never both waiting: whoever
+//     arrives second completes the communication at once and carries on;
+//   - a party that arrives while the other end is an ALT still waiting completes the
+//     communication with that ALT, which then takes that guard ("forced" choice);
+//     an ALT that has already been woken leaves the newcomer waiting;
+//   - on a link, the writer always waits: the message is encoded, crosses the link,
+//     waits for the reader, and the writer resumes when the acknowledgement is back.
+// Misuse (two readers, or two writers) throws std::logic_error naming the channel.
+#pragma once
+
+#include <coroutine>
+#include <cstdint>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "csp/codec.hpp"
+#include "csp/event.hpp"
+#include "csp/kernel.hpp"
+#include "csp/link.hpp"
+#include "csp/process.hpp"
+
+namespace csp {
+
+/// The state of an ALT while it waits, shared with the channels it is enabled on.
+struct AltState {
+  ProcessState* proc = nullptr;
+  bool woken = false;
+  int chosen = -1;             // guard index, set by whoever woke the ALT
+  bool chosen_poisoned = false;
+  const struct GuardBase* const* guards = nullptr;  // for the deadlock report
+  std::size_t guard_count = 0;
+
+  /// Wakes the ALT with guard `g` chosen.
+  void force(int g, bool poisoned = false) {
+    woken = true;
+    chosen = g;
+    chosen_poisoned = poisoned;
+    detail::make_ready(proc);
+  }
+};
+
+/// One side waiting on a channel: a plain process, or an ALT guard.
+struct Waiter {
+  ProcessState* proc = nullptr;
+  AltState* alt = nullptr;
+  void* slot = nullptr;  // reader: std::optional<T>* to fill; writer: T* to take from
+  int guard = 0;
+  bool offered() const { return proc && (!alt || !alt->woken); }
+};
+
+/// The untyped part of a channel.
+class ChannelCore {
+ public:
+  explicit ChannelCore(std::string name, Link* link) : name_(std::move(name)), link_(link) {}
+  ChannelCore(const ChannelCore&) = delete;
+  ChannelCore& operator=(const ChannelCore&) = delete;
+  virtual ~ChannelCore() = default;
+
+  const std::string& name() const { return name_; }
+  Link* link() const { return link_; }
+  bool poisoned() const { return poisoned_; }
+
+  /// Poisons the channel: every waiting party and every later operation gets Poisoned.
+  void poison();
+
+  /// A reader would not have to wait (or would be told of poison).
+  bool input_ready() const { return poisoned_ || (link_ ? arrived_ : writer_.offered()); }
+  /// A writer would not have to wait (local channels only).
+  bool output_ready() const { return poisoned_ || reader_.offered(); }
+
+  /// Enables an ALT input guard on this channel.
+  void enable_input(AltState* alt, void* slot, int guard);
+  /// Enables an ALT output guard on this channel.
+  void enable_output(AltState* alt, void* value, int guard);
+  /// Withdraws the ALT from this channel if it is still registered.
+  void disable(const AltState* alt) {
+    if (reader_.alt == alt) reader_ = {};
+    if (writer_.alt == alt) writer_ = {};
+  }
+
+ protected:
+  [[noreturn]] void misuse(const char* op, const char* what) const;
+  void check_reader_end(const ProcessState& p) const;
+  int writer_direction(const ProcessState& p) const;
+  void acknowledge();
+  Kernel& kernel_of(const ProcessState& p) const { return p.processor_->kernel(); }
+
+  std::string name_;
+  Link* link_;
+  Waiter reader_;
+  Waiter writer_;
+  bool poisoned_ = false;
+  // Link state: at most one message is on the link, since its writer waits for the ack.
+  bool arrived_ = false;
+  int dir_ = -1;
+  std::vector<std::uint8_t> bytes_;
+  std::uint64_t flow_id_ = 0;
+
+  struct AckEvent final : Event {
+    ChannelCore* ch = nullptr;
+    void fire(Kernel&) override;
+  } ack_;
+  struct ArrivalEvent final : Event {
+    ChannelCore* ch = nullptr;
+    void fire(Kernel&) override { ch->on_arrival(); }
+  } arrival_;
+  virtual void on_arrival() = 0;
+};
+
+template <class T>
+class In;
+template <class T>
+class Out;
+
+/// A channel carrying values of type T.
+template <class T>
+class Channel final : public ChannelCore {
+ public:
+  /// A channel within a processor, or between processors with no link model.
+  explicit Channel(std::string name = "channel") : Channel(std::move(name), nullptr) {}
+  /// A channel over `link` (nullptr: none). Its messages are encoded (csp/codec.hpp).
+  Channel(std::string name, Link* link) : ChannelCore(std::move(name), link) {
+    ack_.ch = this;
+    arrival_.ch = this;
+  }
+
+  In<T> in();
+  Out<T> out();
+
+  /// Reads without waiting if a writer is there; throws Poisoned or on misuse.
+  bool try_read(std::optional<T>& dst) {
+    if (poisoned_) throw Poisoned(name_);
+    if (reader_.proc) misuse("read", "another process is already reading it");
+    if (link_) {
+      check_reader_end(detail::current());
+      if (!arrived_) return false;
+      take(dst);
+      return true;
+    }
+    if (!writer_.offered()) return false;
+    take(dst);
+    return true;
+  }
+  /// Registers the running process as the waiting reader.
+  void wait_read(std::optional<T>& dst) {
+    ProcessState& p = detail::current();
+    reader_ = {&p, nullptr, &dst, 0};
+    p.wait_ = WaitKind::read;
+    p.wait_object_ = this;
+  }
+  /// Writes without waiting if a reader is there; throws Poisoned or on misuse.
+  bool try_write(T& v) {
+    if (poisoned_) throw Poisoned(name_);
+    if (writer_.proc) misuse("write", "another process is already writing it");
+    if (link_ || !reader_.offered()) return false;
+    give(std::move(v));
+    return true;
+  }
+  /// Registers the running process as the waiting writer (on a link: sends).
+  void wait_write(T& v) {
+    ProcessState& p = detail::current();
+    writer_ = {&p, nullptr, &v, 0};
+    p.wait_ = WaitKind::write;
+    p.wait_object_ = this;
+    if (link_) send(p, v);
+  }
+
+  /// Takes the offered value; requires input_ready().
+  void take(std::optional<T>& dst) {
+    if (poisoned_) throw Poisoned(name_);
+    if (arrived_) {
+      dst.emplace();
+      decode(bytes_, *dst);
+      acknowledge();
+      return;
+    }
+    Waiter w = std::exchange(writer_, {});
+    if (w.alt) {
+      dst.emplace(*static_cast<const T*>(w.slot));  // an ALT's offer stays the caller's
+      w.alt->force(w.guard);
+    } else {
+      dst.emplace(std::move(*static_cast<T*>(w.slot)));
+      detail::make_ready(w.proc);
+    }
+  }
+  /// Hands `v` to the waiting reader; requires output_ready().
+  void give(T v) {
+    if (poisoned_) throw Poisoned(name_);
+    Waiter r = std::exchange(reader_, {});
+    static_cast<std::optional<T>*>(r.slot)->emplace(std::move(v));
+    if (r.alt) r.alt->force(r.guard); else detail::make_ready(r.proc);
+  }
+
+ private:
+  void send(ProcessState& p, const T& v);
+  void on_arrival() override {
+    arrived_ = true;
+    if (!reader_.offered()) return;  // held until a reader comes
+    Waiter r = std::exchange(reader_, {});
+    auto* dst = static_cast<std::optional<T>*>(r.slot);
+    dst->emplace();
+    decode(bytes_, **dst);
+    acknowledge();
+    if (r.alt) r.alt->force(r.guard); else detail::make_ready(r.proc);
+  }
+};
+
+namespace detail {
+template <class T>
+struct ReadAwaiter {
+  Channel<T>* ch;
+  std::optional<T> value;
+  bool await_ready() { return ch->try_read(value); }
+  void await_suspend(std::coroutine_handle<>) { ch->wait_read(value); }
+  T await_resume() {
+    if (!value) {
+      detail::t_current->poisoned_wake_ = false;
+      throw Poisoned(ch->name());
+    }
+    return std::move(*value);
+  }
+};
+template <class T>
+struct WriteAwaiter {
+  Channel<T>* ch;
+  T value;
+  bool await_ready() { return ch->try_write(value); }
+  void await_suspend(std::coroutine_handle<>) { ch->wait_write(value); }
+  void await_resume() {
+    ProcessState* p = detail::t_current;
+    if (p->poisoned_wake_) {
+      p->poisoned_wake_ = false;
+      throw Poisoned(ch->name());
+    }
+  }
+};
+// Records a link transfer in the trace; defined in kernel.cpp.
+void trace_link_send(Kernel& k, const Link& l, int dir, const std::string& channel,
+                     std::size_t bytes, Time start, Time arrival, std::uint64_t flow);
+std::uint64_t next_flow_id(Kernel& k);
+}  // namespace detail
+
+/// The reading end of a channel, given to the one process that reads it.
+template <class T>
+class In : public InPortBase {
+ public:
+  In() = default;
+  explicit In(Channel<T>* c) { core_ = c; }
+  /// c ? x: waits for a writer and returns its value.
+  [[nodiscard]] detail::ReadAwaiter<T> read() const { return {&channel(), std::nullopt}; }
+  void poison() const { core_->poison(); }
+  const std::string& name() const { return core_->name(); }
+  Channel<T>& channel() const { return *static_cast<Channel<T>*>(core_); }
+};
+
+/// The writing end of a channel, given to the one process that writes it.
+template <class T>
+class Out : public OutPortBase {
+ public:
+  Out() = default;
+  explicit Out(Channel<T>* c) { core_ = c; }
+  /// c ! v: waits until the reader has taken `v`.
+  [[nodiscard]] detail::WriteAwaiter<T> write(T v) const { return {&channel(), std::move(v)}; }
+  void poison() const { core_->poison(); }
+  const std::string& name() const { return core_->name(); }
+  Channel<T>& channel() const { return *static_cast<Channel<T>*>(core_); }
+};
+
+template <class T>
+In<T> Channel<T>::in() {
+  return In<T>(this);
+}
+template <class T>
+Out<T> Channel<T>::out() {
+  return Out<T>(this);
+}
+
+template <class T>
+void Channel<T>::send(ProcessState& p, const T& v) {
+  const int d = writer_direction(p);
+  bytes_.clear();
+  Encoder enc(bytes_);
+  enc(v);
+  Kernel& k = kernel_of(p);
+  Time start = 0;
+  const Time arrival = link_->send(d, k.now(), bytes_.size(), &start);
+  dir_ = d;
+  if (k.trace()) {
+    flow_id_ = detail::next_flow_id(k);
+    detail::trace_link_send(k, *link_, d, name_, bytes_.size(), start, arrival, flow_id_);
+  }
+  k.schedule(&arrival_, arrival);
+}
+
+}  // namespace csp

@@ -1,0 +1,330 @@
+// csp/kernel.hpp: the discrete-event kernel that runs processes on virtual processors.
+//
+// One Kernel runs a whole network on one thread. Its loop has two passes:
+//   pass 1 - run every ready process (high priority first) until none is ready;
+//   pass 2 - let processors whose CPU came free start their next compute or
+//            unpark the processes that waited for the CPU; if any became ready, go to 1;
+//   then   - ask the clock to wait for the next event, fire every event due, go to 1.
+// Nothing ready, no event pending and processes still alive is a deadlock.
+// Time only moves in the last step, so the same program and seed give the same trace.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <random>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "csp/event.hpp"
+#include "csp/process.hpp"
+#include "csp/time.hpp"
+
+namespace csp {
+
+class Trace;
+class Link;
+class Kernel;
+struct LinkParams;
+
+/// What a processor is: how many links it has, how fast it computes, how its TIMER ticks.
+struct ProcessorKind {
+  std::string name;
+  int max_links;
+  double mips;            // integer operations per microsecond, for Cost::ops
+  double mflops;          // floating-point operations per microsecond, for Cost::flops
+  Time tick_high_ns;      // TIMER resolution at high priority
+  Time tick_low_ns;       // TIMER resolution at low priority
+
+  /// The INMOS T800: 4 links, 10 MIPS, 1.5 MFLOPS sustained, 1 µs / 64 µs ticks.
+  static ProcessorKind t800();
+  /// A workstation-class processor (the plant's): 64 links, 1 ns ticks, fast.
+  static ProcessorKind host();
+};
+
+/// A modelled amount of CPU work; the processor's kind turns it into time.
+struct Cost {
+  Time ns = 0;
+  double ops = 0;
+  double flops = 0;
+  friend Cost operator+(Cost a, Cost b) { return {a.ns + b.ns, a.ops + b.ops, a.flops + b.flops}; }
+};
+inline Cost cost_ns(Time ns) { return {ns, 0, 0}; }
+inline Cost cost_seconds(double s) { return {from_seconds(s), 0, 0}; }
+inline Cost ops(double n) { return {0, n, 0}; }
+inline Cost flops(double n) { return {0, 0, n}; }
+
+namespace detail {
+/// An intrusive FIFO of processes, linked through ProcessState::next_ready_.
+struct ProcessQueue {
+  ProcessState* head = nullptr;
+  ProcessState* tail = nullptr;
+  bool empty() const { return head == nullptr; }
+  void push(ProcessState* p) {
+    p->next_ready_ = nullptr;
+    if (tail) tail->next_ready_ = p; else head = p;
+    tail = p;
+  }
+  ProcessState* pop() {
+    ProcessState* p = head;
+    if (p) {
+      head = p->next_ready_;
+      if (!head) tail = nullptr;
+    }
+    return p;
+  }
+  void append(ProcessQueue& o) {
+    if (o.empty()) return;
+    if (tail) tail->next_ready_ = o.head; else head = o.head;
+    tail = o.tail;
+    o.head = o.tail = nullptr;
+  }
+};
+class ComputeAwaiter;
+}  // namespace detail
+
+/// A virtual processor: a CPU with two priorities, a TIMER and up to max_links links.
+///
+/// CPU model: compute(cost) holds the CPU for the modelled time. At most one compute
+/// runs per priority; a high one pauses a low one, which resumes with its remaining
+/// time. While a compute holds the CPU, processes of the same or lower priority that
+/// become ready are parked until it is free; computes at one priority run FIFO.
+class Processor {
+ public:
+  const std::string& name() const { return name_; }
+  const ProcessorKind& kind() const { return kind_; }
+  std::size_t index() const { return index_; }
+  Kernel& kernel() const { return *kernel_; }
+  /// The TIMER resolution seen by a process of priority `p`.
+  Time tick(Priority p) const { return p == Priority::high ? kind_.tick_high_ns : kind_.tick_low_ns; }
+  /// The time `c` takes on this processor.
+  Time duration(Cost c) const;
+  /// Total modelled compute time so far, per priority (index 0 high, 1 low).
+  Time busy_ns(Priority p) const { return busy_ns_[static_cast<int>(p)]; }
+  /// The link on port `port`, or nullptr.
+  Link* link(int port) const { return links_.at(static_cast<std::size_t>(port)); }
+
+ private:
+  friend class Kernel;
+  friend class detail::ComputeAwaiter;
+  friend void detail::make_ready(ProcessState*);
+  Processor(Kernel* k, std::string name, ProcessorKind kind, std::size_t index);
+
+  bool can_run(Priority p) const {
+    return p == Priority::high ? holder_[0] == nullptr
+                               : holder_[0] == nullptr && holder_[1] == nullptr;
+  }
+
+  Kernel* kernel_;
+  std::string name_;
+  ProcessorKind kind_;
+  std::size_t index_;
+  std::vector<Link*> links_;
+  detail::ComputeAwaiter* holder_[2] = {nullptr, nullptr};
+  bool low_paused_ = false;
+  Time low_remaining_ = 0;
+  std::vector<detail::ComputeAwaiter*> waiting_[2];  // FIFO of computes for the CPU
+  std::size_t waiting_head_[2] = {0, 0};
+  detail::ProcessQueue parked_[2];
+  bool dirty_ = false;
+  Time busy_ns_[2] = {0, 0};
+};
+
+/// How the kernel waits for the next event: virtual time jumps, real time sleeps.
+class Clock {
+ public:
+  virtual ~Clock() = default;
+  /// The current time.
+  virtual Time now() const = 0;
+  /// Waits until `t` (kNever: until woken) or until woken early by Kernel::post;
+  /// returns the time then. A virtual clock jumps to `t` at once.
+  virtual Time wait_until(Time t) = 0;
+  /// Interrupts a wait_until from another thread.
+  virtual void wake() {}
+};
+
+/// Virtual time: the clock jumps straight to the next event.
+class VirtualClock final : public Clock {
+ public:
+  Time now() const override { return now_; }
+  Time wait_until(Time t) override { return now_ = (t == kNever ? now_ : t); }
+
+ private:
+  Time now_ = 0;
+};
+
+/// The kernel stopped because nothing can run while processes are still alive.
+class Deadlock : public std::runtime_error {
+ public:
+  explicit Deadlock(const std::string& report) : std::runtime_error(report) {}
+};
+
+/// The kernel stopped because a process threw something other than Poisoned.
+class ProcessFailed : public std::runtime_error {
+ public:
+  ProcessFailed(const std::string& msg, std::string process, std::string processor)
+      : std::runtime_error(msg), process_(std::move(process)), processor_(std::move(processor)) {}
+  const std::string& process() const { return process_; }
+  const std::string& processor() const { return processor_; }
+
+ private:
+  std::string process_, processor_;
+};
+
+/// Runs a network of processes on virtual processors joined by links.
+class Kernel {
+ public:
+  /// `seed` seeds every random stream: processes', links' jitter.
+  explicit Kernel(std::uint64_t seed = 0);
+  ~Kernel();
+  Kernel(const Kernel&) = delete;
+  Kernel& operator=(const Kernel&) = delete;
+
+  /// Adds a processor; names are unique.
+  Processor& add_processor(std::string name, ProcessorKind kind = ProcessorKind::t800());
+  /// The processor called `name`; throws, listing the known names, if there is none.
+  Processor& processor(std::string_view name) const;
+  const std::vector<std::unique_ptr<Processor>>& processors() const { return processors_; }
+
+  /// Joins link `port_a` of `a` to link `port_b` of `b`. Each port takes one link,
+  /// and a processor has kind().max_links of them.
+  Link& connect(Processor& a, int port_a, Processor& b, int port_b, const LinkParams& params);
+  const std::vector<std::unique_ptr<Link>>& links() const { return links_; }
+
+  /// Starts `proc` on `where` at top level; its priority is low unless set with at().
+  void spawn(Processor& where, Process proc, std::string name = {});
+
+  /// Why run() returned.
+  enum class Stop { completed, time_limit };
+  /// Runs until every process has finished. Throws Deadlock or ProcessFailed.
+  Stop run() { return run_until(kNever); }
+  /// Runs until every process has finished or time `t` is reached.
+  Stop run_until(Time t);
+
+  /// The kernel's time (not rounded to any TIMER tick).
+  Time now() const { return now_; }
+  std::uint64_t seed() const { return seed_; }
+  /// Replaces the virtual clock (the real-time and distributed modes do this).
+  void set_clock(Clock* clock) { clock_ = clock; }
+  /// Runs `fn` on the kernel's thread at its next wake-up; safe from any thread.
+  void post(std::function<void()> fn);
+
+  /// Writes a Chrome trace-event JSON file of the run (opens in Perfetto).
+  void trace_to(const std::string& path);
+  /// Keeps only the trace's hash (for determinism checks), writing nothing.
+  void trace_hash_only();
+  /// FNV-1a hash of every trace record so far; 0 when not tracing.
+  std::uint64_t trace_hash() const;
+  Trace* trace() const { return trace_.get(); }
+
+  std::size_t live_processes() const { return live_count_; }
+  std::uint64_t resumes() const { return resumes_; }
+  /// Every blocked process with what it waits on, and the wait cycle if there is one.
+  std::string blocked_report() const;
+
+  // Used by the primitives (channels, timers, links, compute).
+  void schedule(Event* e, Time at) { events_.push(e, at); }
+  void cancel(Event* e) {
+    if (e->scheduled()) events_.remove(e);
+  }
+  void start(ProcessState* p, Processor& where);
+  void fail(const std::string& message, ProcessState* p);
+  void mark_dirty(Processor& c);
+  void push_ready(ProcessState* p) { ready_[static_cast<int>(p->priority_)].push(p); }
+  void unlink(ProcessState* p);
+
+ private:
+  bool settle();
+  bool settle(Processor& c);
+  void drain_posts();
+
+  std::uint64_t seed_;
+  VirtualClock virtual_clock_;
+  Clock* clock_ = &virtual_clock_;
+  Time now_ = 0;
+  EventHeap events_;
+  detail::ProcessQueue ready_[2];
+  std::vector<std::unique_ptr<Processor>> processors_;
+  std::vector<Processor*> dirty_;
+  ProcessState* live_head_ = nullptr;
+  std::size_t live_count_ = 0;
+  std::uint64_t next_id_ = 1;
+  std::uint64_t resumes_ = 0;
+  bool stopping_ = false;
+  std::string failure_;
+  std::string failed_process_, failed_processor_;
+  std::unique_ptr<Trace> trace_;
+  std::mutex post_mutex_;
+  std::vector<std::function<void()>> posted_;
+  bool has_posts_ = false;  // guarded by post_mutex_; read racily as a hint
+  std::vector<std::unique_ptr<Link>> links_;
+
+};
+
+namespace detail {
+
+/// The running process; a broken invariant if there is none.
+ProcessState& current();
+
+/// Holds the CPU of the running process's processor for a modelled time.
+class ComputeAwaiter final : public Event {
+ public:
+  explicit ComputeAwaiter(Cost c) : cost_(c) {}
+  bool await_ready();
+  void await_suspend(std::coroutine_handle<>);
+  void await_resume() const noexcept {}
+  void fire(Kernel& k) override;
+  void begin(Kernel& k, Time now);
+
+ private:
+  friend class csp::Kernel;
+  Cost cost_;
+  Time duration_ = 0;
+  ProcessState* proc_ = nullptr;
+};
+
+/// Wakes a process sleeping until a time.
+class SleepAwaiter final : public Event {
+ public:
+  explicit SleepAwaiter(Time until) : until_(until) {}
+  bool await_ready();
+  void await_suspend(std::coroutine_handle<>);
+  void await_resume() const noexcept {}
+  void fire(Kernel& k) override;
+
+ private:
+  Time until_;
+  ProcessState* proc_ = nullptr;
+};
+
+struct NowAwaiter {
+  bool await_ready() const noexcept { return true; }
+  void await_suspend(std::coroutine_handle<>) const noexcept {}
+  Time await_resume() const;
+};
+
+}  // namespace detail
+
+/// TIMER input: the running process's processor time, rounded down to its tick.
+inline detail::NowAwaiter now() { return {}; }
+/// TIMER ? AFTER t: waits until the first tick at or after `t`.
+inline detail::SleepAwaiter sleep_until(Time t) { return detail::SleepAwaiter(t); }
+/// Occupies the processor for the time `c` takes on it (see Processor).
+inline detail::ComputeAwaiter compute(Cost c) { return detail::ComputeAwaiter(c); }
+inline detail::ComputeAwaiter compute(Time ns) { return detail::ComputeAwaiter(cost_ns(ns)); }
+
+/// The running process's own random stream, seeded from the kernel's seed and the
+/// process's name, so it does not depend on start order.
+std::mt19937_64& random();
+
+/// Rounds `t` up to the next multiple of `tick` (TIMER ? AFTER semantics).
+constexpr Time round_up(Time t, Time tick) {
+  if (tick <= 1) return t;
+  const Time r = t % tick;
+  return r == 0 ? t : t + (tick - r);
+}
+
+}  // namespace csp

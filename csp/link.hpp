@@ -1,0 +1,78 @@
+// csp/link.hpp: a serial link between two processors, with its timing model.
+//
+// Each direction is a serial line: one message at a time, in the order sent. A message
+// of B bytes occupies its direction for overhead + B × bits_per_byte / bitrate, then
+// takes latency (+ jitter) to arrive. When the reader has taken it, an acknowledgement
+// of ack_bits occupies the opposite direction and takes latency to come back; only
+// then does the writer resume, so a channel over a link stays synchronous.
+#pragma once
+
+#include <cstdint>
+#include <random>
+#include <string>
+
+#include "csp/time.hpp"
+
+namespace csp {
+
+class Processor;
+class Kernel;
+
+/// The timing model of one link (both directions alike).
+struct LinkParams {
+  double bitrate_bps = 20e6;   // the T800's 20 Mbit/s
+  int bits_per_byte = 11;      // T800 protocol: start bit, 1, 8 data bits, stop bit
+  Time overhead_ns = 0;        // per message, e.g. a DMA set-up
+  Time latency_ns = 0;         // wire and switch delay, each way
+  Time jitter_ns = 0;          // extra delay drawn uniformly from [0, jitter_ns]
+  int ack_bits = 2;            // the T800 acknowledge packet
+
+  /// Throws std::invalid_argument naming the first bad field and its valid range.
+  void validate() const;
+};
+
+/// One link between two processors; channels placed on it share it.
+class Link {
+ public:
+  Link(Kernel& k, Processor& a, int port_a, Processor& b, int port_b, const LinkParams& p,
+       std::uint64_t seed);
+
+  Processor& end(int i) const { return *end_[i]; }
+  int port(int i) const { return port_[i]; }
+  const LinkParams& params() const { return params_; }
+  /// "00:2-12:0": processor:port at each end.
+  std::string label() const;
+  /// The direction (0: end 0 to end 1, 1: back) that leaves `from`, or -1.
+  int direction_from(const Processor& from) const;
+
+  /// The time `bytes` occupy a direction of the link.
+  Time transmission_ns(std::size_t bytes) const;
+  /// Sends a message of `bytes` in direction `dir` at `now`; returns its arrival time.
+  /// `start` receives the time it began to occupy the line.
+  Time send(int dir, Time now, std::size_t bytes, Time* start);
+  /// Sends the acknowledgement back against direction `dir`; returns its arrival time.
+  Time acknowledge(int dir, Time now);
+
+  std::uint64_t messages(int dir) const { return dir_[dir].messages; }
+  std::uint64_t bytes(int dir) const { return dir_[dir].bytes; }
+  /// Time the direction's line was occupied, messages and acknowledgements.
+  Time busy_ns(int dir) const { return dir_[dir].busy_ns; }
+
+ private:
+  Time occupy(int dir, Time now, Time duration, Time* start);
+
+  struct Direction {
+    Time free_at = 0;        // the line is busy until then
+    Time last_arrival = 0;   // messages never overtake one another
+    std::uint64_t messages = 0;
+    std::uint64_t bytes = 0;
+    Time busy_ns = 0;
+    std::mt19937_64 rng;
+  };
+  Processor* end_[2];
+  int port_[2];
+  LinkParams params_;
+  Direction dir_[2];
+};
+
+}  // namespace csp

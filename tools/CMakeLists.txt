@@ -1,0 +1,11 @@
+# tools: the command line (patchpanel) and the benchmarks (csp_bench).
+add_library(demos commstime.cpp)
+target_link_libraries(demos PUBLIC csp)
+
+add_executable(patchpanel patchpanel.cpp)
+target_link_libraries(patchpanel PRIVATE demos CLI11::CLI11)
+
+if(benchmark_FOUND)
+  add_executable(csp_bench csp_bench.cpp)
+  target_link_libraries(csp_bench PRIVATE demos benchmark::benchmark)
+endif()
