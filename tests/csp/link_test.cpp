@@ -1,1 +1,168 @@
+#include "csp/link.hpp"
+
 #include <doctest/doctest.h>
+
+#include <array>
+#include <vector>
+
+#include "csp/csp.hpp"
+
+using csp::Process;
+using csp::Time;
+
+namespace {
+using Block = std::array<std::uint8_t, 100>;  // encodes to exactly 100 bytes
+
+// T800s whose TIMERs tick every nanosecond, so that times read back exactly.
+csp::ProcessorKind fine_t800() {
+  csp::ProcessorKind k = csp::ProcessorKind::t800();
+  k.tick_high_ns = k.tick_low_ns = 1;
+  return k;
+}
+struct TwoT800 {
+  csp::Kernel k{3};
+  csp::Processor& a = k.add_processor("A", fine_t800());
+  csp::Processor& b = k.add_processor("B", fine_t800());
+};
+}  // namespace
+
+TEST_CASE("a message crosses a link in overhead + bytes x 11 bits / bitrate + latency") {
+  for (const Time reader_at : {Time{0}, Time{200'000}}) {
+    CAPTURE(reader_at);
+    TwoT800 n;
+    csp::LinkParams lp;
+    lp.latency_ns = 10'000;
+    lp.overhead_ns = 1'000;
+    csp::Link& link = n.k.connect(n.a, 2, n.b, 0, lp);
+    csp::Channel<Block> c("c", &link);
+    Time written = -1, read = -1;
+    auto writer = [&]() -> Process {
+      Block blk{};
+      blk[99] = 7;
+      co_await c.out().write(blk);
+      written = co_await csp::now();
+    };
+    auto reader = [&](Time at) -> Process {
+      co_await csp::sleep_until(at);
+      const Block got = co_await c.in().read();
+      CHECK(got[99] == 7);
+      read = co_await csp::now();
+    };
+    n.k.spawn(n.a, writer().at(csp::Priority::high));
+    n.k.spawn(n.b, reader(reader_at).at(csp::Priority::high));
+    n.k.run();
+    // 100 bytes x 11 bits at 20 Mbit/s = 55 µs on the line.
+    const Time arrival = 1'000 + 55'000 + 10'000;
+    CHECK(link.transmission_ns(100) == 56'000);
+    CHECK(read == std::max(arrival, reader_at));
+    // The acknowledgement: 2 bits (100 ns) back, plus the latency.
+    CHECK(written == std::max(arrival, reader_at) + 100 + 10'000);
+    CHECK(link.messages(0) == 1);
+    CHECK(link.bytes(0) == 100);
+  }
+}
+
+TEST_CASE("two channels on one link take turns on the line") {
+  TwoT800 n;
+  csp::Link& link = n.k.connect(n.a, 0, n.b, 0, {});
+  csp::Channel<Block> c1("c1", &link), c2("c2", &link);
+  std::vector<Time> arrivals;
+  auto writer = [](csp::Out<Block> out) -> Process { co_await out.write(Block{}); };
+  auto reader = [&](csp::In<Block> in) -> Process {
+    (void)co_await in.read();
+    arrivals.push_back(co_await csp::now());
+  };
+  n.k.spawn(n.a, writer(c1.out()).at(csp::Priority::high));
+  n.k.spawn(n.a, writer(c2.out()).at(csp::Priority::high));
+  n.k.spawn(n.b, reader(c1.in()).at(csp::Priority::high));
+  n.k.spawn(n.b, reader(c2.in()).at(csp::Priority::high));
+  n.k.run();
+  CHECK(arrivals == std::vector<Time>{55'000, 110'000});
+}
+
+TEST_CASE("jitter is seeded, bounded, and never reorders a direction") {
+  auto arrivals = [](std::uint64_t seed) {
+    csp::Kernel k(seed);
+    csp::Processor& a = k.add_processor("A", csp::ProcessorKind::host());
+    csp::Processor& b = k.add_processor("B", csp::ProcessorKind::host());
+    csp::LinkParams lp;
+    lp.latency_ns = 1'000;
+    lp.jitter_ns = 5'000;
+    csp::Link& link = k.connect(a, 0, b, 0, lp);
+    csp::Channel<std::uint8_t> c("c", &link);
+    std::vector<Time> out;
+    auto writer = [&]() -> Process {
+      for (int i = 0; i < 50; ++i) co_await c.out().write(static_cast<std::uint8_t>(i));
+    };
+    auto reader = [&]() -> Process {
+      for (int i = 0; i < 50; ++i) {
+        CHECK(co_await c.in().read() == i);
+        out.push_back(co_await csp::now());
+      }
+    };
+    k.spawn(a, writer());
+    k.spawn(b, reader());
+    k.run();
+    return out;
+  };
+  const auto one = arrivals(1);
+  CHECK(one == arrivals(1));
+  CHECK(one != arrivals(2));
+  Time previous_written = 0;
+  for (std::size_t i = 0; i < one.size(); ++i) {
+    // Each message leaves once the previous one is acknowledged.
+    const Time gap = one[i] - previous_written;
+    CHECK(gap >= 550 + 1'000);
+    CHECK(gap <= 550 + 1'000 + 2 * 5'000);  // message and ack jitter
+    previous_written = one[i] + 100 + 1'000;  // the ack: 100 ns + latency, + its jitter
+    if (i + 1 < one.size()) CHECK(one[i + 1] > one[i]);
+  }
+}
+
+TEST_CASE("a T800 has four links and refuses a fifth or a reused one") {
+  csp::Kernel k;
+  csp::Processor& hub = k.add_processor("12", csp::ProcessorKind::t800());
+  std::vector<csp::Processor*> others;
+  for (int i = 0; i < 5; ++i) others.push_back(&k.add_processor("n" + std::to_string(i), csp::ProcessorKind::t800()));
+  for (int i = 0; i < 4; ++i) k.connect(hub, i, *others[static_cast<std::size_t>(i)], 0, {});
+  CHECK_THROWS_WITH_AS(k.connect(hub, 4, *others[4], 0, {}),
+                       "connect: processor '12' (t800) has 4 links, numbered 0 to 3; link 4 requested",
+                       std::invalid_argument);
+  CHECK_THROWS_WITH_AS(k.connect(*others[4], 0, *others[0], 0, {}),
+                       "connect: link 0 of processor 'n0' is already used by 12:0-n0:0", std::invalid_argument);
+  csp::LinkParams bad;
+  bad.bitrate_bps = 0;
+  CHECK_THROWS_WITH_AS(k.connect(*others[4], 0, *others[0], 1, bad),
+                       "link parameter bitrate_bps = 0 is out of range; valid: > 0", std::invalid_argument);
+}
+
+TEST_CASE("a process at neither end of a link cannot use its channel") {
+  csp::Kernel k;
+  csp::Processor& a = k.add_processor("A", csp::ProcessorKind::t800());
+  csp::Processor& b = k.add_processor("B", csp::ProcessorKind::t800());
+  csp::Processor& c = k.add_processor("C", csp::ProcessorKind::t800());
+  csp::Link& link = k.connect(a, 0, b, 0, {});
+  csp::Channel<int> ch("x", &link);
+  auto writer = [&]() -> Process { co_await ch.out().write(1); };
+  k.spawn(c, writer(), "stray");
+  CHECK_THROWS_WITH_AS(k.run(), doctest::Contains("write on channel 'x': writer on processor 'C' is at neither end of link A:0-B:0"),
+                       csp::ProcessFailed);
+}
+
+TEST_CASE("an ALT can wait for a message from a link") {
+  TwoT800 n;
+  csp::Link& link = n.k.connect(n.a, 1, n.b, 3, {});
+  csp::Channel<std::uint32_t> c("c", &link);
+  std::size_t chosen = 9;
+  Time at = -1;
+  auto writer = [&]() -> Process { co_await c.out().write(5u); };
+  auto alter = [&]() -> Process {
+    chosen = co_await csp::pri_alt(csp::on(c.in()), csp::after(1'000'000));
+    at = co_await csp::now();
+  };
+  n.k.spawn(n.a, writer().at(csp::Priority::high));
+  n.k.spawn(n.b, alter().at(csp::Priority::high));
+  n.k.run();
+  CHECK(chosen == 0);
+  CHECK(at == 2'200);  // 4 bytes x 11 bits at 20 Mbit/s
+}

@@ -1,1 +1,117 @@
+#include "csp/channel.hpp"
+
 #include <doctest/doctest.h>
+
+#include <string>
+#include <vector>
+
+#include "net.hpp"
+
+using csp::In;
+using csp::Out;
+using csp::Process;
+
+namespace {
+Process source(Out<int> out, int* sent) {
+  for (int i = 0;; ++i) {
+    co_await out.write(i);
+    ++*sent;
+  }
+}
+Process relay(In<int> in, Out<int> out) {
+  for (;;) co_await out.write(co_await in.read() * 10);
+}
+Process sink(In<int> in, int n, std::vector<int>* got) {
+  for (int i = 0; i < n; ++i) got->push_back(co_await in.read());
+  in.poison();
+}
+}  // namespace
+
+TEST_CASE("poison ends a pipeline cleanly, spreading from channel to channel") {
+  test::Net n;
+  csp::Channel<int> a("a"), b("b");
+  int sent = 0;
+  std::vector<int> got;
+  n.k.spawn(n.p, source(a.out(), &sent), "source");
+  n.k.spawn(n.q, relay(a.in(), b.out()), "relay");
+  n.k.spawn(n.p, sink(b.in(), 3, &got), "sink");
+  CHECK(n.k.run() == csp::Kernel::Stop::completed);  // no deadlock, nobody left
+  CHECK(got == std::vector<int>{0, 10, 20});
+  CHECK(a.poisoned());
+  CHECK(b.poisoned());
+  CHECK(n.k.live_processes() == 0);
+}
+
+TEST_CASE("an operation on a poisoned channel throws Poisoned naming it") {
+  test::Net n;
+  csp::Channel<int> c("cmd");
+  std::vector<std::string> seen;
+  auto proc = [&]() -> Process {
+    c.out().poison();
+    try {
+      co_await c.out().write(1);
+    } catch (const csp::Poisoned& e) {
+      seen.push_back(e.what());
+    }
+    try {
+      (void)co_await c.in().read();
+    } catch (const csp::Poisoned& e) {
+      seen.push_back(e.channel());
+    }
+    try {
+      co_await csp::pri_alt(csp::on(c.in()), csp::skip());
+    } catch (const csp::Poisoned& e) {
+      seen.push_back("alt " + e.channel());
+    }
+  };
+  n.k.spawn(n.p, proc());
+  n.k.run();
+  CHECK(seen == std::vector<std::string>{"channel 'cmd' is poisoned", "cmd", "alt cmd"});
+}
+
+TEST_CASE("poison wakes a waiting ALT") {
+  test::Net n;
+  csp::Channel<int> a("a"), b("b");
+  std::string caught;
+  auto alter = [&]() -> Process {
+    try {
+      co_await csp::pri_alt(csp::on(a.in()), csp::on(b.in()));
+    } catch (const csp::Poisoned& e) {
+      caught = e.channel();
+    }
+  };
+  auto poisoner = [&]() -> Process {
+    co_await test::pause_for(100);
+    b.out().poison();
+  };
+  n.k.spawn(n.p, alter());
+  n.k.spawn(n.p, poisoner());
+  n.k.run();
+  CHECK(caught == "b");
+  CHECK(n.k.now() == 100);
+}
+
+TEST_CASE("a PAR whose branch was poisoned rethrows once every branch has finished") {
+  test::Net n;
+  csp::Channel<int> a("a");
+  std::string caught;
+  csp::Time at = -1;
+  auto poisoned_branch = [](In<int> in) -> Process { (void)co_await in.read(); };
+  auto parent = [&]() -> Process {
+    try {
+      co_await csp::par(poisoned_branch(a.in()), test::pause_for(500));
+    } catch (const csp::Poisoned& e) {
+      caught = e.channel();
+    }
+    at = co_await csp::now();
+  };
+  auto poisoner = [&]() -> Process {
+    co_await test::pause_for(100);
+    a.out().poison();
+  };
+  n.k.spawn(n.p, parent());
+  n.k.spawn(n.p, poisoner());
+  n.k.run();
+  CHECK(caught == "a");
+  CHECK(at == 500);
+}
