@@ -10,6 +10,7 @@ namespace csp {
 void ChannelCore::poison() {
   if (poisoned_) return;
   poisoned_ = true;
+  slow_ = true;
   if (link_) {
     Kernel& k = link_->end(0).kernel();
     k.cancel(&arrival_);

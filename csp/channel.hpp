@@ -57,7 +57,8 @@ struct Waiter {
 /// The untyped part of a channel.
 class ChannelCore {
  public:
-  explicit ChannelCore(std::string name, Link* link) : name_(std::move(name)), link_(link) {}
+  explicit ChannelCore(std::string name, Link* link)
+      : name_(std::move(name)), link_(link), slow_(link != nullptr) {}
   ChannelCore(const ChannelCore&) = delete;
   ChannelCore& operator=(const ChannelCore&) = delete;
   virtual ~ChannelCore() = default;
@@ -85,7 +86,7 @@ class ChannelCore {
   }
 
  protected:
-  [[noreturn]] void misuse(const char* op, const char* what) const;
+  [[noreturn, gnu::cold, gnu::noinline]] void misuse(const char* op, const char* what) const;
   void check_reader_end(const ProcessState& p) const;
   int writer_direction(const ProcessState& p) const;
   void acknowledge();
@@ -96,6 +97,7 @@ class ChannelCore {
   Waiter reader_;
   Waiter writer_;
   bool poisoned_ = false;
+  bool slow_;  // poisoned_ or on a link: the rendezvous fast paths do not apply
   // Link state: at most one message is on the link, since its writer waits for the ack.
   bool arrived_ = false;
   int dir_ = -1;
@@ -134,7 +136,23 @@ class Channel final : public ChannelCore {
   Out<T> out();
 
   /// Reads without waiting if a writer is there; throws Poisoned or on misuse.
-  bool try_read(std::optional<T>& dst) {
+  [[gnu::always_inline]] bool try_read(std::optional<T>& dst) {
+    if (!slow_) [[likely]] {  // fast paths: a plain channel
+      ProcessState* w = writer_.proc;
+      if (!w) {
+        if (reader_.proc) [[unlikely]] misuse("read", "another process is already reading it");
+        return false;
+      }
+      if (!writer_.alt) {  // a plain writer waits (so no reader can be)
+        dst.emplace(std::move(*static_cast<T*>(writer_.slot)));
+        writer_.proc = nullptr;
+        detail::make_ready(w);
+        return true;
+      }
+    }
+    return try_read_slow(dst);
+  }
+  [[gnu::noinline]] bool try_read_slow(std::optional<T>& dst) {
     if (poisoned_) throw Poisoned(name_);
     if (reader_.proc) misuse("read", "another process is already reading it");
     if (link_) {
@@ -148,14 +166,30 @@ class Channel final : public ChannelCore {
     return true;
   }
   /// Registers the running process as the waiting reader.
-  void wait_read(std::optional<T>& dst) {
+  [[gnu::always_inline]] void wait_read(std::optional<T>& dst) {
     ProcessState& p = detail::current();
     reader_ = {&p, nullptr, &dst, 0};
     p.wait_ = WaitKind::read;
     p.wait_object_ = this;
   }
   /// Writes without waiting if a reader is there; throws Poisoned or on misuse.
-  bool try_write(T& v) {
+  [[gnu::always_inline]] bool try_write(T& v) {
+    if (!slow_) [[likely]] {  // fast paths: a plain channel
+      ProcessState* r = reader_.proc;
+      if (!r) {
+        if (writer_.proc) [[unlikely]] misuse("write", "another process is already writing it");
+        return false;
+      }
+      if (!reader_.alt) {  // a plain reader waits (so no writer can be)
+        static_cast<std::optional<T>*>(reader_.slot)->emplace(std::move(v));
+        reader_.proc = nullptr;
+        detail::make_ready(r);
+        return true;
+      }
+    }
+    return try_write_slow(v);
+  }
+  [[gnu::noinline]] bool try_write_slow(T& v) {
     if (poisoned_) throw Poisoned(name_);
     if (writer_.proc) misuse("write", "another process is already writing it");
     if (link_ || !reader_.offered()) return false;
@@ -163,7 +197,7 @@ class Channel final : public ChannelCore {
     return true;
   }
   /// Registers the running process as the waiting writer (on a link: sends).
-  void wait_write(T& v) {
+  [[gnu::always_inline]] void wait_write(T& v) {
     ProcessState& p = detail::current();
     writer_ = {&p, nullptr, &v, 0};
     p.wait_ = WaitKind::write;
@@ -230,9 +264,14 @@ template <class T>
 struct WriteAwaiter {
   Channel<T>* ch;
   T value;
+  bool waited = false;
   bool await_ready() { return ch->try_write(value); }
-  void await_suspend(std::coroutine_handle<>) { ch->wait_write(value); }
+  void await_suspend(std::coroutine_handle<>) {
+    ch->wait_write(value);
+    waited = true;
+  }
   void await_resume() {
+    if (!waited) return;
     ProcessState* p = detail::t_current;
     if (p->poisoned_wake_) {
       p->poisoned_wake_ = false;
@@ -266,7 +305,7 @@ class Out : public OutPortBase {
   Out() = default;
   explicit Out(Channel<T>* c) { core_ = c; }
   /// c ! v: waits until the reader has taken `v`.
-  [[nodiscard]] detail::WriteAwaiter<T> write(T v) const { return {&channel(), std::move(v)}; }
+  [[nodiscard]] detail::WriteAwaiter<T> write(T v) const { return {&channel(), std::move(v), false}; }
   void poison() const { core_->poison(); }
   const std::string& name() const { return core_->name(); }
   Channel<T>& channel() const { return *static_cast<Channel<T>*>(core_); }

@@ -19,13 +19,9 @@ namespace csp {
 
 namespace {
 
-// A broken internal invariant: report where, then abort (STYLE: errors, third kind).
-#define CSP_CHECK(cond)                                                                   \
-  do {                                                                                    \
-    if (!(cond)) {                                                                        \
-      std::fprintf(stderr, "%s:%d: broken invariant: %s\n", __FILE__, __LINE__, #cond); \
-      std::abort();                                                                       \
-    }                                                                                     \
+#define CSP_CHECK(cond) \
+  do {                  \
+    if (!(cond)) [[unlikely]] detail::broken_invariant(__FILE__, __LINE__, #cond); \
   } while (0)
 
 std::uint64_t splitmix64(std::uint64_t x) {
@@ -128,20 +124,9 @@ Time Processor::duration(Cost c) const {
 
 namespace detail {
 
-ProcessState& current() {
-  CSP_CHECK(t_current != nullptr);
-  return *t_current;
-}
-
-void make_ready(ProcessState* p) {
-  p->wait_ = WaitKind::none;
-  p->wait_object_ = nullptr;
-  Processor& c = *p->processor_;
-  if (c.can_run(p->priority_)) [[likely]] {
-    c.kernel_->push_ready(p);
-  } else {
-    c.parked_[static_cast<int>(p->priority_)].push(p);
-  }
+void broken_invariant(const char* file, int line, const char* what) {
+  std::fprintf(stderr, "%s:%d: broken invariant: %s\n", file, line, what);
+  std::abort();
 }
 
 void on_finished(ProcessState* p) noexcept {
@@ -249,7 +234,7 @@ void ComputeAwaiter::await_suspend(std::coroutine_handle<>) {
 void ComputeAwaiter::begin(Kernel& k, Time now) {
   Processor& c = *proc_->processor_;
   const int level = static_cast<int>(proc_->priority_);
-  c.holder_[level] = this;
+  c.set_holder(level, this);
   if (level == 0) {
     ComputeAwaiter* low = c.holder_[1];
     if (low && !c.low_paused_) {  // high pre-empts low
@@ -273,7 +258,7 @@ void ComputeAwaiter::fire(Kernel& k) {
   Processor& c = *proc_->processor_;
   const int level = static_cast<int>(proc_->priority_);
   CSP_CHECK(c.holder_[level] == this);
-  c.holder_[level] = nullptr;
+  c.set_holder(level, nullptr);
   c.busy_ns_[level] += duration_;
   make_ready(proc_);
   k.mark_dirty(c);

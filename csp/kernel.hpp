@@ -114,8 +114,13 @@ class Processor {
   Processor(Kernel* k, std::string name, ProcessorKind kind, std::size_t index);
 
   bool can_run(Priority p) const {
-    return p == Priority::high ? holder_[0] == nullptr
-                               : holder_[0] == nullptr && holder_[1] == nullptr;
+    // High runs unless a high compute holds the CPU; low only when no compute does.
+    return (busy_ & (p == Priority::high ? 1 : 3)) == 0;
+  }
+  void set_holder(int level, detail::ComputeAwaiter* c) {
+    holder_[level] = c;
+    const std::uint8_t bit = static_cast<std::uint8_t>(1u << level);
+    busy_ = static_cast<std::uint8_t>(c ? (busy_ | bit) : (busy_ & ~bit));
   }
 
   Kernel* kernel_;
@@ -123,7 +128,8 @@ class Processor {
   ProcessorKind kind_;
   std::size_t index_;
   std::vector<Link*> links_;
-  detail::ComputeAwaiter* holder_[2] = {nullptr, nullptr};
+  detail::ComputeAwaiter* holder_[2] = {nullptr, nullptr};  // set only by set_holder()
+  std::uint8_t busy_ = 0;  // bit 0: a high compute holds the CPU; bit 1: a low one
   bool low_paused_ = false;
   Time low_remaining_ = 0;
   std::vector<detail::ComputeAwaiter*> waiting_[2];  // FIFO of computes for the CPU
@@ -266,8 +272,24 @@ class Kernel {
 
 namespace detail {
 
+/// Prints file, line and the broken invariant, then aborts (STYLE: errors, third kind).
+[[noreturn]] void broken_invariant(const char* file, int line, const char* what);
+
 /// The running process; a broken invariant if there is none.
-ProcessState& current();
+inline ProcessState& current() {
+  if (t_current == nullptr) [[unlikely]] broken_invariant(__FILE__, __LINE__, "no process is running");
+  return *t_current;
+}
+
+inline void make_ready(ProcessState* p) {
+  p->wait_ = WaitKind::none;  // wait_object_ means nothing once wait_ is none
+  Processor& c = *p->processor_;
+  if (c.can_run(p->priority_)) [[likely]] {
+    c.kernel_->push_ready(p);
+  } else {
+    c.parked_[static_cast<int>(p->priority_)].push(p);
+  }
+}
 
 /// Holds the CPU of the running process's processor for a modelled time.
 class ComputeAwaiter final : public Event {

@@ -86,8 +86,8 @@ namespace detail {
 /// The process the scheduler is running on this thread.
 inline thread_local ProcessState* t_current = nullptr;
 
-/// Puts a blocked process back on its processor's ready queue.
-void make_ready(ProcessState* p);
+/// Puts a blocked process back on its processor's ready queue (kernel.hpp).
+inline void make_ready(ProcessState* p);
 /// Called once when a process's coroutine body has finished (or thrown).
 void on_finished(ProcessState* p) noexcept;
 /// Starts `child` as a sequential call of the running process.

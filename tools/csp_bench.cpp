@@ -1,1 +1,148 @@
-int main(){}
+// tools/csp_bench.cpp: the runtime's benchmarks (Google Benchmark). Not part of the tests.
+//
+//   build/bin/csp_bench                      all of them
+//   build/bin/csp_bench --benchmark_filter=Commstime
+//
+// Figures and the machine they were measured on: docs/benchmarks.md.
+#include <benchmark/benchmark.h>
+#include <sys/resource.h>
+
+#include <chrono>
+#include <memory>
+#include <vector>
+
+#include "commstime.hpp"
+#include "csp/csp.hpp"
+
+namespace {
+
+using csp::Process;
+using Clock = std::chrono::steady_clock;
+
+double elapsed_ns(Clock::time_point since) {
+  return std::chrono::duration<double, std::nano>(Clock::now() - since).count();
+}
+
+// commstime: each iteration sends 200,000 values round the ring (800,000 communications).
+void commstime(benchmark::State& state, demos::Delta delta) {
+  constexpr std::uint64_t kLoops = 200'000;
+  double wall_ns = 0;
+  std::uint64_t loops = 0;
+  for (auto _ : state) {
+    const auto r = demos::run_commstime(kLoops, delta);
+    wall_ns += r.wall_seconds * 1e9;
+    loops += r.loops;
+  }
+  state.counters["ns_per_loop"] = wall_ns / static_cast<double>(loops);
+  state.counters["ns_per_comm"] = wall_ns / static_cast<double>(4 * loops);
+}
+void BM_CommstimeSeqDelta(benchmark::State& s) { commstime(s, demos::Delta::seq); }
+void BM_CommstimeParDelta(benchmark::State& s) { commstime(s, demos::Delta::par); }
+BENCHMARK(BM_CommstimeSeqDelta)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_CommstimeParDelta)->Unit(benchmark::kMillisecond);
+
+Process write_forever(csp::Out<int> out) {
+  for (;;) co_await out.write(1);
+}
+
+// ALT over N inputs, the worst case: only the last is ever written, so every ALT
+// scans all N, enables all N, waits, and withdraws all N.
+Process replicated_alter(std::vector<csp::In<int>> ins, std::uint64_t n, double* ns) {
+  const auto start = Clock::now();
+  for (std::uint64_t i = 0; i < n; ++i) (void)co_await csp::pri_alt_read(ins);
+  *ns = elapsed_ns(start);
+  for (auto& in : ins) in.poison();
+}
+Process four_guard_alter(std::vector<csp::In<int>> ins, std::uint64_t n, double* ns) {
+  const auto start = Clock::now();
+  for (std::uint64_t i = 0; i < n; ++i) {
+    co_await csp::pri_alt(csp::on(ins[0]), csp::on(ins[1]), csp::on(ins[2]), csp::on(ins[3]));
+  }
+  *ns = elapsed_ns(start);
+  for (auto& in : ins) in.poison();
+}
+
+void alt(benchmark::State& state, bool variadic) {
+  const auto guards = static_cast<std::size_t>(state.range(0));
+  constexpr std::uint64_t kAlts = 100'000;
+  double total_ns = 0;
+  std::uint64_t alts = 0;
+  for (auto _ : state) {
+    csp::Kernel k;
+    csp::Processor& p = k.add_processor("P", csp::ProcessorKind::t800());
+    std::vector<std::unique_ptr<csp::Channel<int>>> chans;
+    std::vector<csp::In<int>> ins;
+    for (std::size_t i = 0; i < guards; ++i) {
+      chans.push_back(std::make_unique<csp::Channel<int>>("c"));
+      ins.push_back(chans.back()->in());
+    }
+    double ns = 0;
+    k.spawn(p, write_forever(chans.back()->out()));
+    k.spawn(p, variadic ? four_guard_alter(ins, kAlts, &ns) : replicated_alter(ins, kAlts, &ns));
+    k.run();
+    total_ns += ns;
+    alts += kAlts;
+  }
+  state.counters["ns_per_alt"] = total_ns / static_cast<double>(alts);
+}
+void BM_AltReplicated(benchmark::State& s) { alt(s, false); }
+void BM_AltFourGuards(benchmark::State& s) { alt(s, true); }
+BENCHMARK(BM_AltReplicated)->Arg(1)->Arg(4)->Arg(16)->Arg(64)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_AltFourGuards)->Arg(4)->Unit(benchmark::kMillisecond);
+
+Process leaf() { co_return; }
+
+// A PAR of a million processes, started and finished.
+void BM_SpawnMillion(benchmark::State& state) {
+  for (auto _ : state) {
+    csp::Kernel k;
+    csp::Processor& p = k.add_processor("P", csp::ProcessorKind::t800());
+    auto parent = []() -> Process {
+      std::vector<Process> branches;
+      branches.reserve(1'000'000);
+      for (int i = 0; i < 1'000'000; ++i) branches.push_back(leaf());
+      co_await csp::par(std::move(branches));
+    };
+    k.spawn(p, parent(), "parent");
+    k.run();
+  }
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  state.counters["peak_rss_MiB"] = static_cast<double>(ru.ru_maxrss) / 1024.0;
+}
+BENCHMARK(BM_SpawnMillion)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+Process link_writer(csp::Out<std::uint64_t> out, std::uint64_t n) {
+  for (std::uint64_t i = 0; i < n; ++i) co_await out.write(i);
+}
+Process link_reader(csp::In<std::uint64_t> in, std::uint64_t n) {
+  for (std::uint64_t i = 0; i < n; ++i) (void)co_await in.read();
+}
+
+// A channel between two T800s over a 20 Mbit/s link, in virtual time.
+void BM_LinkChannel(benchmark::State& state) {
+  constexpr std::uint64_t kMessages = 100'000;
+  double wall_ns = 0;
+  double virtual_ns = 0;
+  std::uint64_t messages = 0;
+  for (auto _ : state) {
+    csp::Kernel k;
+    csp::Processor& a = k.add_processor("A", csp::ProcessorKind::t800());
+    csp::Processor& b = k.add_processor("B", csp::ProcessorKind::t800());
+    csp::Channel<std::uint64_t> c("c", &k.connect(a, 0, b, 0, csp::LinkParams{}));
+    k.spawn(a, link_writer(c.out(), kMessages));
+    k.spawn(b, link_reader(c.in(), kMessages));
+    const auto start = Clock::now();
+    k.run();
+    wall_ns += elapsed_ns(start);
+    virtual_ns += static_cast<double>(k.now());
+    messages += kMessages;
+  }
+  state.counters["comms_per_wall_s"] = static_cast<double>(messages) / (wall_ns * 1e-9);
+  state.counters["virtual_ns_per_comm"] = virtual_ns / static_cast<double>(messages);
+}
+BENCHMARK(BM_LinkChannel)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
