@@ -140,14 +140,14 @@ void on_finished(ProcessState* p) noexcept {
       if (!p->caller_) p->error_ = nullptr;
     } catch (const std::exception& e) {
       if (!p->caller_) {
-        k.fail(fmt::format("process '{}' on processor '{}' failed at t={}: {}", p->name_,
+        k.fail(fmt::format("process '{}' on processor '{}' failed at t={}: {}", p->name(),
                            p->processor_->name(), format_time(k.now()), e.what()),
                p);
       }
     } catch (...) {
       if (!p->caller_) {
         k.fail(fmt::format("process '{}' on processor '{}' failed at t={}: unknown exception",
-                           p->name_, p->processor_->name(), format_time(k.now())),
+                           p->name(), p->processor_->name(), format_time(k.now())),
                p);
       }
     }
@@ -162,11 +162,65 @@ void on_finished(ProcessState* p) noexcept {
   p->handle_.destroy();
 }
 
+}  // namespace detail
+
+const std::string& ProcessState::name() const {
+  if (name_.empty()) {
+    if (join_) {
+      name_ = join_->parent->name() + "." + std::to_string(branch_);
+    } else if (caller_) {
+      name_ = caller_->name();
+    } else {
+      name_ = "process" + std::to_string(id_);
+    }
+  }
+  return name_;
+}
+
+namespace {
+// Coroutine frames in size classes of 64 bytes up to 2 KiB, recycled per thread:
+// PAR starts and ends processes at a high rate. Sanitizer builds use the heap
+// directly, so that use-after-free stays visible.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+constexpr bool kPoolFrames = false;
+#else
+constexpr bool kPoolFrames = true;
+#endif
+constexpr std::size_t kFrameClass = 64;
+constexpr std::size_t kFrameClasses = 32;
+struct FramePool {
+  std::vector<void*> free[kFrameClasses];
+  ~FramePool() {
+    for (auto& list : free) {
+      for (void* p : list) ::operator delete(p);
+    }
+  }
+};
+thread_local FramePool t_frames;
+}  // namespace
+
+void* ProcessState::operator new(std::size_t n) {
+  const std::size_t c = (n + kFrameClass - 1) / kFrameClass;
+  if (!kPoolFrames || c >= kFrameClasses) return ::operator new(n);
+  auto& list = t_frames.free[c];
+  if (list.empty()) return ::operator new(c * kFrameClass);
+  void* p = list.back();
+  list.pop_back();
+  return p;
+}
+
+void ProcessState::operator delete(void* p, std::size_t n) noexcept {
+  const std::size_t c = (n + kFrameClass - 1) / kFrameClass;
+  if (!kPoolFrames || c >= kFrameClasses) return ::operator delete(p);
+  t_frames.free[c].push_back(p);
+}
+
+namespace detail {
+
 void start_call(ProcessState* child) {
   ProcessState& parent = current();
   child->caller_ = &parent;
   if (!child->priority_set_) child->priority_ = parent.priority_;
-  if (child->name_.empty()) child->name_ = parent.name_;
   parent.wait_ = WaitKind::call;
   parent.wait_object_ = child;
   parent.processor_->kernel().start(child, *parent.processor_);
@@ -182,8 +236,7 @@ void ParAwaiter::await_suspend(std::coroutine_handle<>) {
   for (ProcessState* b : branches_) {
     b->join_ = &join_;
     if (!b->priority_set_) b->priority_ = parent.priority_;
-    if (b->name_.empty()) b->name_ = fmt::format("{}.{}", parent.name_, i);
-    ++i;
+    b->branch_ = static_cast<std::uint32_t>(i++);
     k.start(b, *parent.processor_);
   }
 }
@@ -269,7 +322,7 @@ void ComputeAwaiter::fire(Kernel& k) {
 std::mt19937_64& random() {
   ProcessState& p = detail::current();
   if (!p.rng_) {
-    const std::uint64_t seed = splitmix64(p.processor_->kernel().seed() ^ fnv1a(p.name_));
+    const std::uint64_t seed = splitmix64(p.processor_->kernel().seed() ^ fnv1a(p.name()));
     p.rng_ = std::make_unique<std::mt19937_64>(seed);
   }
   return *p.rng_;
@@ -360,13 +413,12 @@ void Kernel::spawn(Processor& where, Process proc, std::string name) {
 void Kernel::start(ProcessState* p, Processor& where) {
   p->processor_ = &where;
   p->id_ = next_id_++;
-  if (p->name_.empty()) p->name_ = fmt::format("process{}", p->id_);
   p->live_prev_ = nullptr;
   p->live_next_ = live_head_;
   if (live_head_) live_head_->live_prev_ = p;
   live_head_ = p;
   ++live_count_;
-  if (trace_) trace_->name_lane(where.index(), p->id_, p->name_);
+  if (trace_) trace_->name_lane(where.index(), p->id_, p->name());
   detail::make_ready(p);
 }
 
@@ -380,7 +432,7 @@ void Kernel::fail(const std::string& message, ProcessState* p) {
   if (stopping_) return;  // the first failure is the one reported
   stopping_ = true;
   failure_ = message;
-  failed_process_ = p ? p->name_ : "";
+  failed_process_ = p ? p->name() : "";
   failed_processor_ = p ? p->processor_->name() : "";
 }
 
@@ -473,7 +525,7 @@ Kernel::Stop Kernel::run_until(Time limit) {
       detail::t_current = p;
       ++resumes_;
       if (trace_) [[unlikely]] {
-        trace_->slice(p->processor_->index(), p->id_, p->name_, now_, 0, "run");
+        trace_->slice(p->processor_->index(), p->id_, p->name(), now_, 0, "run");
       }
       p->handle_.resume();
       if (stopping_) [[unlikely]] break;
@@ -537,7 +589,7 @@ void Kernel::trace_to(const std::string& path) {
     trace_->name_lane(l.end(1).index(), kLinkLaneBase + 2 * i + 1, "link " + l.label() + " in");
   }
   for (ProcessState* p = live_head_; p; p = p->live_next_) {
-    trace_->name_lane(p->processor_->index(), p->id_, p->name_);
+    trace_->name_lane(p->processor_->index(), p->id_, p->name());
   }
 }
 
@@ -635,7 +687,7 @@ std::string Kernel::blocked_report() const {
   std::string r = fmt::format("deadlock at t={}: {} process{} blocked, none can run", format_time(now_),
                               blocked.size(), blocked.size() == 1 ? "" : "es");
   for (const ProcessState* p : blocked) {
-    r += fmt::format("\n  process '{}' on processor '{}' ({} priority): {}", p->name_,
+    r += fmt::format("\n  process '{}' on processor '{}' ({} priority): {}", p->name(),
                      p->processor_->name(), priority_name(p->priority_), waits_on(*p));
   }
   if (joining) r += fmt::format("\n  ({} more waiting for their PAR branches or calls)", joining);
@@ -665,8 +717,8 @@ std::string Kernel::blocked_report() const {
   }
   if (!cycle.empty()) {
     r += "\n  cycle: ";
-    for (const ProcessState* p : cycle) r += "'" + p->name_ + "' -> ";
-    r += "'" + cycle.front()->name_ + "'";
+    for (const ProcessState* p : cycle) r += "'" + p->name() + "' -> ";
+    r += "'" + cycle.front()->name() + "'";
   }
   return r;
 }

@@ -67,7 +67,8 @@ struct ProcessState {
   detail::Join* join_ = nullptr;        // counted down when a PAR branch finishes
   const void* wait_object_ = nullptr;   // the channel, ALT or timer waited on
   std::uint64_t id_ = 0;                // assigned at start, in start order: deterministic
-  std::string name_;
+  mutable std::string name_;            // empty until given or first needed; see name()
+  std::uint32_t branch_ = 0;            // index among its PAR's branches
   std::vector<PortRef> ports_;
   std::exception_ptr error_;
   std::unique_ptr<std::mt19937_64> rng_;  // created on first use; see csp::random()
@@ -77,8 +78,14 @@ struct ProcessState {
   WaitKind wait_ = WaitKind::none;
   bool poisoned_wake_ = false;          // woken by poison rather than by a partner
 
-  /// The name given at spawn, or the parent's name with this branch's index.
-  const std::string& name() const { return name_; }
+  /// The name given at spawn or with Process::named(); else, for a PAR branch, its
+  /// parent's name and its index ("main.2"); for a sequential call, its caller's.
+  /// Worked out on first use, so that unnamed processes cost no formatting.
+  const std::string& name() const;
+
+  /// Memory for coroutine frames comes from per-thread free lists (kernel.cpp).
+  static void* operator new(std::size_t n);
+  static void operator delete(void* p, std::size_t n) noexcept;
 };
 
 namespace detail {
