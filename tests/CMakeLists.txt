@@ -15,4 +15,11 @@ add_executable(csp_tests
   csp/codec_test.cpp
   csp/spawn_test.cpp)
 target_link_libraries(csp_tests PRIVATE csp doctest::doctest)
-doctest_discover_tests(csp_tests TEST_PREFIX "csp: ")
+doctest_discover_tests(csp_tests TEST_PREFIX "csp/")
+
+# The command line, as a user runs it.
+add_test(NAME "tools/commstime runs and writes a valid Chrome trace"
+  COMMAND sh -c "$<TARGET_FILE:patchpanel> commstime --loops 1000 --trace commstime.trace.json && python3 -m json.tool commstime.trace.json > /dev/null")
+add_test(NAME "tools/a bad option is one line on stderr and exit status 2"
+  COMMAND sh -c "out=$($<TARGET_FILE:patchpanel> commstime --loops 0 2>&1); st=$?; echo \"$out\"; [ $st -eq 2 ] && [ $(echo \"$out\" | wc -l) -eq 1 ]")
+add_test(NAME "tools/the README example runs" COMMAND $<TARGET_FILE:example>)

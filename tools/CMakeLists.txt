@@ -9,3 +9,6 @@ if(benchmark_FOUND)
   add_executable(csp_bench csp_bench.cpp)
   target_link_libraries(csp_bench PRIVATE demos benchmark::benchmark)
 endif()
+
+add_executable(example example.cpp)
+target_link_libraries(example PRIVATE csp)

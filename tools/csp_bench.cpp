@@ -8,6 +8,8 @@
 #include <sys/resource.h>
 
 #include <chrono>
+#include <coroutine>
+#include <exception>
 #include <memory>
 #include <vector>
 
@@ -40,6 +42,46 @@ void BM_CommstimeSeqDelta(benchmark::State& s) { commstime(s, demos::Delta::seq)
 void BM_CommstimeParDelta(benchmark::State& s) { commstime(s, demos::Delta::par); }
 BENCHMARK(BM_CommstimeSeqDelta)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_CommstimeParDelta)->Unit(benchmark::kMillisecond);
+
+// The floor: four bare C++20 coroutines passing a value round a ring through a
+// trivial round-robin loop, with no channels, ALT, priorities or tracing. Measured in
+// the same run as commstime, so the ratio between them is the runtime's overhead.
+struct Bare {
+  struct promise_type {
+    Bare get_return_object() { return {std::coroutine_handle<promise_type>::from_promise(*this)}; }
+    std::suspend_always initial_suspend() noexcept { return {}; }
+    std::suspend_always final_suspend() noexcept { return {}; }
+    void return_void() {}
+    void unhandled_exception() { std::terminate(); }
+  };
+  std::coroutine_handle<promise_type> h;
+};
+Bare bare_stage(std::uint64_t* in, std::uint64_t* out, std::uint64_t add) {
+  for (;;) {
+    *out = *in + add;
+    co_await std::suspend_always{};
+  }
+}
+void BM_BareCoroutineRing(benchmark::State& state) {
+  constexpr std::uint64_t kLoops = 200'000;
+  double wall_ns = 0;
+  std::uint64_t loops = 0;
+  for (auto _ : state) {
+    std::uint64_t slot[4] = {0, 0, 0, 0};
+    Bare stages[4] = {bare_stage(&slot[3], &slot[0], 0), bare_stage(&slot[0], &slot[1], 0),
+                      bare_stage(&slot[1], &slot[2], 1), bare_stage(&slot[2], &slot[3], 0)};
+    const auto start = Clock::now();
+    for (std::uint64_t i = 0; i < kLoops; ++i) {
+      for (auto& s : stages) s.h.resume();
+    }
+    wall_ns += elapsed_ns(start);
+    loops += kLoops;
+    benchmark::DoNotOptimize(slot[3]);
+    for (auto& s : stages) s.h.destroy();
+  }
+  state.counters["ns_per_comm"] = wall_ns / static_cast<double>(4 * loops);
+}
+BENCHMARK(BM_BareCoroutineRing)->Unit(benchmark::kMillisecond);
 
 Process write_forever(csp::Out<int> out) {
   for (;;) co_await out.write(1);

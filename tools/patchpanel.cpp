@@ -20,7 +20,13 @@ int main(int argc, char** argv) {
   ct->add_flag("--par-delta", par_delta, "delta outputs its two copies in a PAR (default: SEQ)");
   ct->add_option("--trace", trace, "write a Chrome trace-event JSON file (opens in Perfetto)");
 
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help
+    fmt::print(stderr, "patchpanel: {}; see 'patchpanel --help'\n", e.what());
+    return 2;
+  }
   try {
     if (*ct) {
       const auto r = demos::run_commstime(loops, par_delta ? demos::Delta::par : demos::Delta::seq, trace);
