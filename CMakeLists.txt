@@ -24,8 +24,10 @@ find_package(fmt REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(doctest REQUIRED)
 find_package(benchmark QUIET)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
 add_subdirectory(csp)
+add_subdirectory(sim)
 add_subdirectory(tools)
 
 enable_testing()

@@ -23,3 +23,13 @@ add_test(NAME "tools/commstime runs and writes a valid Chrome trace"
 add_test(NAME "tools/a bad option is one line on stderr and exit status 2"
   COMMAND sh -c "out=$($<TARGET_FILE:patchpanel> commstime --loops 0 2>&1); st=$?; echo \"$out\"; [ $st -eq 2 ] && [ $(echo \"$out\" | wc -l) -eq 1 ]")
 add_test(NAME "tools/the README example runs" COMMAND $<TARGET_FILE:example>)
+
+add_executable(sim_tests
+  main.cpp
+  sim/kinematics_test.cpp
+  sim/dynamics_test.cpp
+  sim/impact_test.cpp
+  sim/camera_test.cpp
+  sim/params_test.cpp)
+target_link_libraries(sim_tests PRIVATE sim doctest::doctest)
+doctest_discover_tests(sim_tests TEST_PREFIX "sim/")

@@ -1,0 +1,19 @@
+# sim: the plant (ball, paddle, arm, cameras). Depends on Eigen, OpenCV and fmt; not on csp.
+# Debian splits OpenCV into per-module packages without a CMake config; find the three
+# modules used directly.
+find_path(OPENCV_INCLUDE_DIR opencv2/core.hpp PATH_SUFFIXES opencv4 REQUIRED)
+foreach(module core imgproc imgcodecs)
+  find_library(OPENCV_${module}_LIBRARY opencv_${module} REQUIRED)
+endforeach()
+
+add_library(sim
+  params.cpp
+  kinematics.cpp
+  dynamics.cpp
+  plant.cpp
+  camera.cpp)
+target_include_directories(sim PUBLIC ${PROJECT_SOURCE_DIR})
+# SYSTEM: OpenCV 4.6's headers are not warning-clean in C++20.
+target_include_directories(sim SYSTEM PUBLIC ${OPENCV_INCLUDE_DIR})
+target_link_libraries(sim PUBLIC Eigen3::Eigen fmt::fmt
+  ${OPENCV_core_LIBRARY} ${OPENCV_imgproc_LIBRARY} ${OPENCV_imgcodecs_LIBRARY})

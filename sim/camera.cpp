@@ -1,0 +1,115 @@
+// sim/camera.cpp: projection, rendering, centroids and triangulation.
+#include "sim/camera.hpp"
+
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+namespace sim {
+
+namespace {
+std::uint64_t mix(std::uint64_t x) {
+  x += 0x9e3779b97f4a7c15ull;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
+  return x ^ (x >> 31);
+}
+// Unit-variance noise for one pixel: the sum of four uniforms from one hash
+// (Irwin-Hall), centred and scaled. Cheap, seeded, and independent of render order.
+double pixel_noise(std::uint64_t seed, int x, int y) {
+  const std::uint64_t h = mix(seed ^ (static_cast<std::uint64_t>(static_cast<std::uint32_t>(y)) << 32 |
+                                      static_cast<std::uint32_t>(x)));
+  double sum = 0;
+  for (int i = 0; i < 4; ++i) sum += static_cast<double>((h >> (16 * i)) & 0xffff) / 65535.0;
+  return (sum - 2.0) * std::sqrt(3.0);
+}
+}  // namespace
+
+Camera::Camera(const CameraParams& p) : p_(p) {
+  const Vec3 z = (p.look_at_m - p.position_m).normalized();
+  const Vec3 x = z.cross(p.up).normalized();
+  const Vec3 y = z.cross(x);
+  r_.col(0) = x;
+  r_.col(1) = y;
+  r_.col(2) = z;
+  cx_ = (p.width_px - 1) / 2.0;
+  cy_ = (p.height_px - 1) / 2.0;
+}
+
+std::optional<Pixel> Camera::project(const Vec3& x) const {
+  const Vec3 c = r_.transpose() * (x - p_.position_m);  // ᶜH₀ ⁰p
+  if (c.z() <= 1e-9) return std::nullopt;
+  return Pixel(cx_ + p_.fx_px * c.x() / c.z(), cy_ + p_.fy_px * c.y() / c.z());  // (12)
+}
+
+Vec3 Camera::ray(const Pixel& px) const {
+  const Vec3 c((px.x() - cx_) / p_.fx_px, (px.y() - cy_) / p_.fy_px, 1.0);
+  return (r_ * c).normalized();
+}
+
+bool Camera::in_field(const Pixel& px, double margin) const {
+  return px.x() >= margin && px.y() >= margin && px.x() <= p_.width_px - 1 - margin &&
+         px.y() <= p_.height_px - 1 - margin;
+}
+
+void Camera::draw(cv::Mat& img, const Vec3& ball, double radius, std::uint64_t seed, cv::Point offset) const {
+  const Vec3 c = r_.transpose() * (ball - p_.position_m);
+  if (c.z() > 1e-9) {
+    constexpr int kShift = 8;  // sub-pixel precision of OpenCV's fixed-point drawing
+    constexpr double kScale = 1 << kShift;
+    const double u = cx_ + p_.fx_px * c.x() / c.z() - offset.x;
+    const double v = cy_ + p_.fy_px * c.y() / c.z() - offset.y;
+    // A sphere's image, to first order: an ellipse of semi-axes f r / z (fields: fy = fx/2).
+    const double ax = p_.fx_px * radius / c.z(), ay = p_.fy_px * radius / c.z();
+    if (u + ax >= -1 && v + ay >= -1 && u - ax <= img.cols && v - ay <= img.rows) {
+      cv::ellipse(img, cv::Point(static_cast<int>(std::lround(u * kScale)), static_cast<int>(std::lround(v * kScale))),
+                  cv::Size(static_cast<int>(std::lround(ax * kScale)), static_cast<int>(std::lround(ay * kScale))), 0, 0,
+                  360, cv::Scalar(p_.ball_grey), cv::FILLED, cv::LINE_AA, kShift);
+    }
+  }
+  if (p_.pixel_noise <= 0) return;
+  for (int y = 0; y < img.rows; ++y) {
+    auto* row = img.ptr<std::uint8_t>(y);
+    for (int x = 0; x < img.cols; ++x) {
+      const double value = row[x] + p_.pixel_noise * pixel_noise(seed, x + offset.x, y + offset.y);
+      row[x] = static_cast<std::uint8_t>(std::clamp(std::lround(value), 0l, 255l));
+    }
+  }
+}
+
+cv::Mat Camera::render_field(const Vec3& ball, double radius, std::uint64_t noise_seed) const {
+  cv::Mat img(p_.height_px, p_.width_px, CV_8UC1, cv::Scalar(0));
+  draw(img, ball, radius, noise_seed, {0, 0});
+  return img;
+}
+
+cv::Mat Camera::render_window(const Vec3& ball, double radius, std::uint64_t noise_seed, cv::Rect window) const {
+  window &= cv::Rect(0, 0, p_.width_px, p_.height_px);
+  cv::Mat img(window.height, window.width, CV_8UC1, cv::Scalar(0));
+  draw(img, ball, radius, noise_seed, window.tl());
+  return img;
+}
+
+std::optional<Centroid> windowed_centroid(const cv::Mat& window, cv::Point origin, double threshold) {
+  cv::Mat binary;
+  cv::threshold(window, binary, threshold, 1, cv::THRESH_BINARY);
+  const cv::Moments m = cv::moments(binary, true);
+  if (m.m00 <= 0) return std::nullopt;
+  return Centroid{Pixel(origin.x + m.m10 / m.m00, origin.y + m.m01 / m.m00), m.m00};
+}
+
+std::optional<Vec3> triangulate(const Camera& right, const Pixel& ur, const Camera& left, const Pixel& ul) {
+  // (13): the points o_r + t_r d_r and o_l + t_l d_l closest to each other, by least
+  // squares on [d_r | -d_l] [t_r t_l]ᵀ = o_l - o_r; then their midpoint.
+  const Vec3 dr = right.ray(ur), dl = left.ray(ul);
+  Eigen::Matrix<double, 3, 2> c;
+  c.col(0) = dr;
+  c.col(1) = -dl;
+  const Eigen::Matrix2d ctc = c.transpose() * c;
+  if (std::abs(ctc.determinant()) < 1e-12) return std::nullopt;
+  const Eigen::Vector2d t = ctc.inverse() * c.transpose() * (left.position() - right.position());
+  return 0.5 * ((right.position() + t[0] * dr) + (left.position() + t[1] * dl));
+}
+
+}  // namespace sim
