@@ -4,6 +4,10 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <array>
+#include <functional>
+#include <random>
+#include <string>
 #include <cmath>
 
 namespace sim {
@@ -15,18 +19,25 @@ std::uint64_t mix(std::uint64_t x) {
   x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
   return x ^ (x >> 31);
 }
-// Unit-variance noise for one pixel: the sum of four uniforms from one hash
-// (Irwin-Hall), centred and scaled. Cheap, seeded, and independent of render order.
-double pixel_noise(std::uint64_t seed, int x, int y) {
-  const std::uint64_t h = mix(seed ^ (static_cast<std::uint64_t>(static_cast<std::uint32_t>(y)) << 32 |
-                                      static_cast<std::uint32_t>(x)));
-  double sum = 0;
-  for (int i = 0; i < 4; ++i) sum += static_cast<double>((h >> (16 * i)) & 0xffff) / 65535.0;
-  return (sum - 2.0) * std::sqrt(3.0);
-}
 }  // namespace
 
 Camera::Camera(const CameraParams& p) : p_(p) {
+  // OpenCV would hand these small images to its thread pool, which costs more than the
+  // work and would put threads under a deterministic simulation: keep it on this thread.
+  cv::setNumThreads(0);
+  // Sensor noise: one Gaussian image of twice the field's size, drawn once per camera;
+  // each field reads it at an offset given by its seed. A pixel's noise thus depends
+  // only on (seed, pixel), so a window has exactly the pixels of the whole field, and
+  // adding it costs a vectorised add rather than a random draw per pixel.
+  if (p.pixel_noise > 0) {
+    noise_.create(2 * p.height_px, 2 * p.width_px, CV_16SC1);
+    std::mt19937_64 rng(mix(std::hash<std::string>{}(p.name)));
+    std::normal_distribution<double> n(0.0, p.pixel_noise);
+    for (int y = 0; y < noise_.rows; ++y) {
+      auto* row = noise_.ptr<std::int16_t>(y);
+      for (int x = 0; x < noise_.cols; ++x) row[x] = static_cast<std::int16_t>(std::lround(n(rng)));
+    }
+  }
   const Vec3 z = (p.look_at_m - p.position_m).normalized();
   const Vec3 x = z.cross(p.up).normalized();
   const Vec3 y = z.cross(x);
@@ -68,12 +79,15 @@ void Camera::draw(cv::Mat& img, const Vec3& ball, double radius, std::uint64_t s
                   360, cv::Scalar(p_.ball_grey), cv::FILLED, cv::LINE_AA, kShift);
     }
   }
-  if (p_.pixel_noise <= 0) return;
+  if (noise_.empty()) return;
+  const std::uint64_t h = mix(seed);
+  const int dx = static_cast<int>(h % static_cast<std::uint64_t>(p_.width_px)) + offset.x;
+  const int dy = static_cast<int>((h >> 32) % static_cast<std::uint64_t>(p_.height_px)) + offset.y;
   for (int y = 0; y < img.rows; ++y) {
     auto* row = img.ptr<std::uint8_t>(y);
+    const std::int16_t* noise = noise_.ptr<std::int16_t>(y + dy) + dx;
     for (int x = 0; x < img.cols; ++x) {
-      const double value = row[x] + p_.pixel_noise * pixel_noise(seed, x + offset.x, y + offset.y);
-      row[x] = static_cast<std::uint8_t>(std::clamp(std::lround(value), 0l, 255l));
+      row[x] = static_cast<std::uint8_t>(std::clamp(row[x] + noise[x], 0, 255));
     }
   }
 }

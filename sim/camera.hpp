@@ -46,6 +46,7 @@ class Camera {
   CameraParams p_;
   Mat3 r_;
   double cx_, cy_;
+  cv::Mat noise_;  // CV_16S, 2 height x 2 width, σ = pixel_noise
 };
 
 /// A first-moment centroid of the pixels above a threshold.

@@ -109,10 +109,62 @@ Joints ArmDynamics::saturate(const Joints& torque) const {
   return torque.cwiseMax(-arm_.torque_limit_Nm).cwiseMin(arm_.torque_limit_Nm);
 }
 
+void ArmDynamics::terms(const Joints& q, const Joints& qd, Mat3& m, Joints& bias) const {
+  // τ = Σ_k m Jvᵀ (Jv q̈ + J̇v q̇) + Jωᵀ (I (Jω q̈ + J̇ω q̇) + ω × Iω) - m Jvᵀ g: with q̈ = 0
+  // the accelerations are the velocity products. Axis a1 is fixed; a2 turns with
+  // ω1 = q̇1 a1; a3 turns with ω2. The shoulder o2 turns with ω1.
+  const double c1 = std::cos(q[0]), s1 = std::sin(q[0]);
+  const Mat3 r2 = rot_z(q[0]) * rot_y(q[1]);
+  const Mat3 r3 = r2 * rot_z(q[2]);
+  const Vec3 a1 = Vec3::UnitZ(), a2(-s1, c1, 0), a3 = r3.col(2);
+  const Vec3 o2 = arm_.d2_m * a2;
+  const Vec3 w1 = qd[0] * a1;
+  const Vec3 w2 = w1 + qd[1] * a2;
+  const Vec3 w3 = w2 + qd[2] * a3;
+  const Vec3 dw2 = qd[1] * w1.cross(a2);        // ȧ2 q̇2
+  const Vec3 dw3 = dw2 + qd[2] * w2.cross(a3);  // + ȧ3 q̇3
+  const Vec3 acc_o2 = w1.cross(w1.cross(o2));
+  m.setZero();
+  m(0, 0) = arm_.rotor_inertia_kg_m2;
+  bias.setZero();
+  const struct {
+    const Mat3* r;
+    const BodyParams* p;
+    int joints;
+    Vec3 w, dw;
+  } parts[] = {{&r2, &arm_.upper, 2, w2, dw2}, {&r3, &arm_.paddle, 3, w3, dw3}};
+  for (const auto& part : parts) {
+    const Vec3 com = o2 + *part.r * part.p->com_m;
+    Mat3 jv = Mat3::Zero(), jw = Mat3::Zero();
+    jw.col(0) = a1;
+    jv.col(0) = a1.cross(com);
+    jw.col(1) = a2;
+    jv.col(1) = a2.cross(com - o2);
+    if (part.joints == 3) {
+      jw.col(2) = a3;
+      jv.col(2) = a3.cross(com - o2);
+    }
+    const Vec3 r = com - o2;
+    const Vec3 acc = acc_o2 + part.dw.cross(r) + part.w.cross(part.w.cross(r)) - gravity_;
+    const Mat3 inertia = *part.r * part.p->inertia_kg_m2.asDiagonal() * part.r->transpose();
+    m += part.p->mass_kg * jv.transpose() * jv + jw.transpose() * inertia * jw;
+    bias += part.p->mass_kg * jv.transpose() * acc + jw.transpose() * (inertia * part.dw + part.w.cross(inertia * part.w));
+  }
+}
+
+Joints ArmDynamics::coriolis_torque(const Joints& q, const Joints& qd) const {
+  Mat3 m;
+  Joints bias;
+  terms(q, qd, m, bias);
+  return bias - gravity_torque(q);
+}
+
 Joints ArmDynamics::acceleration(const Joints& q, const Joints& qd, const Joints& torque) const {
-  const Joints rhs = saturate(torque) - coriolis(q, qd) * qd - gravity_torque(q) -
-                     arm_.viscous_friction_Nm_s.cwiseProduct(qd);
-  return mass_matrix(q).ldlt().solve(rhs);
+  Mat3 m;
+  Joints bias;
+  terms(q, qd, m, bias);
+  const Joints rhs = saturate(torque) - bias - arm_.viscous_friction_Nm_s.cwiseProduct(qd);
+  return m.ldlt().solve(rhs);
 }
 
 }  // namespace sim

@@ -2,8 +2,10 @@
 //
 // Three bodies: the base rotor (about the base axis), the upper arm (frame Rz(q1) Ry(q2)
 // at the shoulder) and the paddle assembly (the gripper frame). M is assembled from the
-// bodies' Jacobians; C from M's Christoffel symbols, whose derivatives are taken by
-// central differences of M (M is smooth and cheap, and this keeps one source of truth).
+// bodies' Jacobians. The integrator uses C q̇ in closed form, from each body's velocity-
+// product accelerations (J̇ q̇) and gyroscopic torque ω × Iω; the matrix C(q, q̇) that
+// the controller's (22) needs comes from M's Christoffel symbols, with M's derivatives
+// taken by central differences. The tests check that the two agree.
 #pragma once
 
 #include "sim/kinematics.hpp"
@@ -19,6 +21,8 @@ class ArmDynamics {
   Mat3 mass_matrix(const Joints& q) const;
   /// C(q, q̇), with C q̇ the Coriolis and centrifugal torques; Ṁ - 2C is skew.
   Mat3 coriolis(const Joints& q, const Joints& qd) const;
+  /// C(q, q̇) q̇ in closed form (what the integrator uses).
+  Joints coriolis_torque(const Joints& q, const Joints& qd) const;
   /// G(q): the torques gravity exerts, as ∂V/∂q.
   Joints gravity_torque(const Joints& q) const;
   /// Potential energy V(q) relative to the base, J.
@@ -29,6 +33,9 @@ class ArmDynamics {
   Joints acceleration(const Joints& q, const Joints& qd, const Joints& torque) const;
   /// The torque actually applied for a command: clamped to ±torque_limit_Nm.
   Joints saturate(const Joints& torque) const;
+
+  /// M(q) and C(q, q̇) q̇ + G(q) together, sharing one evaluation of the kinematics.
+  void terms(const Joints& q, const Joints& qd, Mat3& m, Joints& bias) const;
 
   const ArmGeometry& geometry() const { return geometry_; }
   const ArmParams& params() const { return arm_; }

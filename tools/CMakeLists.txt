@@ -7,7 +7,7 @@ target_link_libraries(patchpanel PRIVATE demos CLI11::CLI11)
 
 if(benchmark_FOUND)
   add_executable(csp_bench csp_bench.cpp)
-  target_link_libraries(csp_bench PRIVATE demos benchmark::benchmark)
+  target_link_libraries(csp_bench PRIVATE demos sim benchmark::benchmark)
 endif()
 
 add_executable(example example.cpp)

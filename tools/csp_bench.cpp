@@ -15,6 +15,9 @@
 
 #include "commstime.hpp"
 #include "csp/csp.hpp"
+#include "sim/camera.hpp"
+#include "sim/kinematics.hpp"
+#include "sim/plant.hpp"
 
 namespace {
 
@@ -184,6 +187,50 @@ void BM_LinkChannel(benchmark::State& state) {
   state.counters["virtual_ns_per_comm"] = virtual_ns / static_cast<double>(messages);
 }
 BENCHMARK(BM_LinkChannel)->Unit(benchmark::kMillisecond);
+
+// ---- the plant (sim/) ----------------------------------------------------------------
+
+// One integration step of arm and ball together (RK4, max_step_s = 0.2 ms), the ball
+// in flight so that no impact is located.
+void BM_PlantStep(benchmark::State& state) {
+  sim::PlantParams p = sim::default_params();
+  sim::Plant plant(p);
+  const sim::Joints q(0.1, -1.5, 0.05), qd(0.5, -0.3, 0.2);
+  plant.reset({q, qd}, {sim::Vec3(0.5, 0, 0.5), sim::Vec3(0, 0, 1)});
+  double t = 0;
+  for (auto _ : state) {
+    t += p.max_step_s;
+    plant.advance_to(t, sim::Joints(1, 2, 0.1));
+    if (plant.ball().p.z() < 0.2) plant.reset({q, qd}, {sim::Vec3(0.5, 0, 0.5), sim::Vec3(0, 0, 1)}, t);
+  }
+  state.counters["sim_s_per_wall_s"] = benchmark::Counter(p.max_step_s, benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_PlantStep);
+
+// What one pixel processor does per field: render its 60x30 window (1800 px, under the
+// paper's 3000) with the ball and noise, threshold it, take first moments.
+void BM_RenderWindowCentroid(benchmark::State& state) {
+  const sim::PlantParams p = sim::default_params();
+  const sim::Camera cam(p.cameras[0]);
+  const sim::Vec3 ball(0.5, 0.02, 0.4);
+  const sim::Pixel c = *cam.project(ball);
+  const cv::Rect window(static_cast<int>(c.x()) - 30, static_cast<int>(c.y()) - 15, 60, 30);
+  std::uint64_t seed = 0;
+  for (auto _ : state) {
+    const cv::Mat w = cam.render_window(ball, p.ball.radius_m, ++seed, window);
+    benchmark::DoNotOptimize(sim::windowed_centroid(w, window.tl(), 128));
+  }
+}
+BENCHMARK(BM_RenderWindowCentroid);
+
+// A whole 512x256 field, for pictures and debugging (the network renders windows).
+void BM_RenderField(benchmark::State& state) {
+  const sim::PlantParams p = sim::default_params();
+  const sim::Camera cam(p.cameras[0]);
+  std::uint64_t seed = 0;
+  for (auto _ : state) benchmark::DoNotOptimize(cam.render_field(sim::Vec3(0.5, 0.02, 0.4), p.ball.radius_m, ++seed));
+}
+BENCHMARK(BM_RenderField)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

@@ -32,6 +32,8 @@ TEST_CASE("M(q) is symmetric positive definite, and Ṁ - 2C is skew-symmetric")
     const Mat3 mdot = (dyn.mass_matrix(q + h * qd) - dyn.mass_matrix(q - h * qd)) / (2 * h);
     const Mat3 n = mdot - 2 * dyn.coriolis(q, qd);
     CHECK((n + n.transpose()).norm() < 1e-6);
+    // The closed-form C q̇ the integrator uses is the Christoffel one.
+    CHECK((dyn.coriolis_torque(q, qd) - dyn.coriolis(q, qd) * qd).norm() < 1e-6 * (1 + qd.squaredNorm()));
   }
 }
 
