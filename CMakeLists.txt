@@ -28,6 +28,8 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
 add_subdirectory(csp)
 add_subdirectory(sim)
+add_subdirectory(topology)
+add_subdirectory(nodes)
 add_subdirectory(tools)
 
 enable_testing()

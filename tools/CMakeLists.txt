@@ -2,8 +2,9 @@
 add_library(demos commstime.cpp)
 target_link_libraries(demos PUBLIC csp)
 
-add_executable(patchpanel patchpanel.cpp)
-target_link_libraries(patchpanel PRIVATE demos CLI11::CLI11)
+find_package(nlohmann_json 3 REQUIRED)
+add_executable(patchpanel patchpanel.cpp juggle.cpp)
+target_link_libraries(patchpanel PRIVATE demos nodes CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 if(benchmark_FOUND)
   add_executable(csp_bench csp_bench.cpp)

@@ -7,6 +7,8 @@
 #include <exception>
 
 #include "commstime.hpp"
+#include "juggle.hpp"
+#include "topology/topology.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"patchpanel: an occam/transputer CSP runtime and the Yale Spatial Juggler"};
@@ -20,6 +22,26 @@ int main(int argc, char** argv) {
   ct->add_flag("--par-delta", par_delta, "delta outputs its two copies in a PAR (default: SEQ)");
   ct->add_option("--trace", trace, "write a Chrome trace-event JSON file (opens in Perfetto)");
 
+  tools::RunOptions ro;
+  auto* run = app.add_subcommand("run", "run a topology (the juggler) and report what it did");
+  run->add_option("topology", ro.topology, "topology file, e.g. topology/yale_juggler.toml")->required()->check(CLI::ExistingFile);
+  run->add_option("--clock", ro.clock, "virtual (as fast as it goes); realtime and distributed are not built yet")
+      ->check(CLI::IsMember({"virtual", "realtime"}));
+  run->add_option("--duration", ro.duration_s, "seconds of simulated time")->check(CLI::Range(0.001, 1e7));
+  run->add_option("--seed", ro.seed, "seed of every random stream (noise, paddle, jitter)");
+  run->add_option("--trace", ro.trace_path, "write a Chrome trace-event JSON file (large: use short runs)");
+  run->add_option("--log", ro.log_path, "write a CSV log: time, ball, estimate, q, q_d, torques, impacts (1 kHz)");
+  run->add_option("--summary-json", ro.summary_path, "write the run's statistics as JSON");
+  run->add_option("--figure", ro.figure_path, "write the paper's Figure 2 (trajectory projections) as PNG");
+  run->add_flag("--no-predictor", ro.predictor_off, "switch the predictor off (the observer's estimate is used as if current)");
+  bool quiet = false;
+  run->add_flag("--quiet", quiet, "no progress line");
+
+  std::string topo_path, dot_path;
+  auto* topo = app.add_subcommand("topo", "validate a topology file and print its summary");
+  topo->add_option("topology", topo_path, "topology file")->required()->check(CLI::ExistingFile);
+  topo->add_option("--dot", dot_path, "also write Graphviz DOT of processors, links and processes");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -28,6 +50,11 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
+    if (*run) {
+      ro.progress = !quiet;
+      return tools::run(ro);
+    }
+    if (*topo) return tools::topo(topo_path, dot_path);
     if (*ct) {
       const auto r = demos::run_commstime(loops, par_delta ? demos::Delta::par : demos::Delta::seq, trace);
       fmt::print("commstime ({} delta): {} loops in {:.3f} s wall: {:.1f} ns per loop, {:.2f} ns per communication\n",
@@ -38,6 +65,9 @@ int main(int argc, char** argv) {
       }
       if (!trace.empty()) fmt::print("trace written to {}\n", trace);
     }
+  } catch (const topology::Error& e) {
+    fmt::print(stderr, "{}\n", e.what());  // bad input: one line, file:line:col first
+    return 2;
   } catch (const std::exception& e) {
     fmt::print(stderr, "patchpanel: {}\n", e.what());
     return 1;

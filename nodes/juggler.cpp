@@ -1,0 +1,546 @@
+// nodes/juggler.cpp: the processes of the paper's Figure 4, and their registration.
+#include "nodes/juggler.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <map>
+
+#include "sim/camera.hpp"
+
+namespace nodes {
+
+using csp::In;
+using csp::Out;
+using csp::Process;
+using sim::Joints;
+using sim::Vec3;
+
+namespace {
+
+constexpr csp::Time kMs = csp::milliseconds(1);
+
+double now_s(csp::Time t) { return csp::seconds(t); }
+
+// Takes the newest value waiting on `in`, if any, without waiting: PRI ALT with SKIP.
+template <class T>
+csp::Process poll(In<T> in, std::optional<T>* into) {
+  co_await csp::pri_alt(csp::on(in, [&](T v) { *into = std::move(v); }), csp::skip());
+}
+
+// ---- the plant (not a transputer: the physical world) ----------------------------------
+
+/// The ball, the arm's motors and encoders, and the two cameras' digitisers.
+///   out field_l0, field_l1, field_r0, field_r1: FieldScene, each field to one memory
+///       board of its camera, alternately, one field time (1/60 s) after its exposure
+///   out joint0..2: JointSample, the encoders, every millisecond
+///   in  torque0..2: TorqueCommand, the motors' currents
+Process plant_process(std::vector<Out<FieldScene>> fields, std::vector<Out<JointSample>> joints,
+                      std::vector<In<TorqueCommand>> torques, JugglerRun* run) {
+  const Scenario& sc = run->scenario;
+  Recorder& rec = run->recorder;
+  sim::Plant plant(sc.plant);
+  const sim::BallState serve{sc.ball_start_m, sc.ball_velocity_m_s};
+  plant.reset({sc.home_q, Joints::Zero()}, serve);
+  for (const auto& p : sc.perturbations) plant.schedule_impulse(p.t_s, p.dv_m_s);
+  Joints torque = Joints::Zero();
+  const double field_period_s = 1.0 / sc.plant.field_rate_hz;
+  std::uint64_t next_field = 0;
+  struct Pending {
+    csp::Time at;
+    FieldScene scene;
+  };
+  std::vector<Pending> pending;
+  std::size_t seen_impacts = 0;
+  std::optional<double> serve_at;
+  bool rising = false;
+  double next_log = 0;
+  csp::Time tick = 0;
+  for (;;) {
+    const csp::Time exposure = csp::from_seconds(static_cast<double>(next_field) * field_period_s);
+    csp::Time due = std::min(tick, exposure);
+    if (!pending.empty()) due = std::min(due, pending.front().at);
+    // Take motor commands until the next event.
+    for (bool waiting = true; waiting;) {
+      co_await csp::pri_alt(
+          csp::on(torques[0], [&](const TorqueCommand& c) { torque[0] = c.tau; }),
+          csp::on(torques[1], [&](const TorqueCommand& c) { torque[1] = c.tau; }),
+          csp::on(torques[2], [&](const TorqueCommand& c) { torque[2] = c.tau; }),
+          csp::after(due, [&] { waiting = false; }));
+    }
+    const csp::Time now = co_await csp::now();
+    plant.advance_to(now_s(now), torque);
+    for (; seen_impacts < plant.impacts().size(); ++seen_impacts) {
+      rec.impacts.push_back(plant.impacts()[seen_impacts]);
+      ++rec.run_impacts;
+      rec.longest_run_impacts = std::max(rec.longest_run_impacts, rec.run_impacts);
+      rising = true;
+    }
+    const sim::BallState& ball = plant.ball();
+    if (rising && ball.v.z() <= 0) {  // the apex after an impact
+      rising = false;
+      rec.apexes.push_back({now_s(now), ball.p, rec.impacts.size() - 1, rec.run_impacts > 20});
+    }
+    if (!serve_at && plant.dropped()) {
+      ++rec.drops;
+      rec.run_impacts = 0;
+      serve_at = now_s(now) + sc.reserve_after_s;
+    }
+    if (serve_at && now_s(now) >= *serve_at) {
+      plant.reset(plant.arm(), serve, now_s(now));
+      seen_impacts = 0;
+      serve_at.reset();
+      rising = false;
+    }
+    if (now == exposure) {
+      // Both cameras expose together (synchronised); the field reaches a memory board
+      // once it has been read out, one field time later (Figure 5).
+      for (std::uint32_t cam = 0; cam < 2; ++cam) {
+        FieldScene f{cam, next_field, now_s(now), to_array(ball.p), ball.p.z() > sc.plant.floor_z_m};
+        pending.push_back({now + csp::from_seconds(field_period_s), f});
+      }
+      ++next_field;
+    }
+    while (!pending.empty() && pending.front().at <= now) {
+      const FieldScene& f = pending.front().scene;
+      co_await fields[f.camera * 2 + f.field % 2].write(f);
+      pending.erase(pending.begin());
+    }
+    if (now == tick) {
+      for (int i = 0; i < 3; ++i) co_await joints[i].write({now_s(now), plant.arm().q[i], plant.arm().qd[i]});
+      tick += kMs;
+      if (now_s(now) <= rec.trajectory_until_s && tick % (10 * kMs) == 0) rec.trajectory.emplace_back(now_s(now), ball.p);
+      rec.last_t_s = now_s(now);
+      if (rec.log_line && now_s(now) >= next_log) {
+        next_log += rec.log_period_s;
+        const auto& e = rec.last_estimate;
+        const ControlLog* c = rec.controls.empty() ? nullptr : &rec.controls.back();
+        const auto& a = plant.arm();
+        const auto& tau = plant.applied_torque();
+        rec.log_line(fmt::format("{:.4f},{:.5f},{:.5f},{:.5f},{},{},{},{:.5f},{:.5f},{:.5f},{},{},{},{:.4f},{:.4f},{:.4f},{}",
+                                 now_s(now), ball.p.x(), ball.p.y(), ball.p.z(),
+                                 e ? fmt::format("{:.5f}", e->p[0]) : "", e ? fmt::format("{:.5f}", e->p[1]) : "",
+                                 e ? fmt::format("{:.5f}", e->p[2]) : "", a.q[0], a.q[1], a.q[2],
+                                 c ? fmt::format("{:.5f}", c->q_ref[0]) : "", c ? fmt::format("{:.5f}", c->q_ref[1]) : "",
+                                 c ? fmt::format("{:.5f}", c->q_ref[2]) : "", tau[0], tau[1], tau[2], rec.impacts.size()));
+      }
+    }
+  }
+}
+
+// ---- vision: the pixel processors (20, 21, 30, 31) -------------------------------------
+
+constexpr int kWindowW = 60, kWindowH = 30;  // 1800 pixels: under the paper's 3000
+
+/// One CYCLOPS memory board and its T800: finds the ball in every other field (§4.1).
+///   in  field   : FieldScene, the fields this board's memory receives
+///   in  hint_in : ImageCentroid, what the neighbouring board found in the field before
+///   out hint_out: ImageCentroid, to the neighbouring board, for its next window
+///   out centroid: ImageCentroid, to the triangulator on 00
+Process pixel_processor(In<FieldScene> field, In<ImageCentroid> hint_in, Out<ImageCentroid> hint_out,
+                        Out<ImageCentroid> centroid, std::uint32_t camera, double threshold, JugglerRun* run) {
+  const sim::Camera cam(run->scenario.plant.cameras.at(camera));
+  const double radius = run->scenario.plant.ball.radius_m;
+  std::optional<ImageCentroid> last;
+  for (;;) {
+    std::optional<FieldScene> scene;
+    co_await csp::pri_alt(csp::on(hint_in, [&](ImageCentroid h) { last = h; }),
+                          csp::on(field, [&](FieldScene f) { scene = f; }));
+    if (!scene) continue;
+    ImageCentroid out{camera, scene->field, scene->exposure_s};
+    const bool tracking = last && last->found && last->field + 1 == scene->field;
+    std::optional<sim::Centroid> c;
+    if (tracking) {
+      // A window centred where the ball should be now, from the last two fields.
+      const double u = last->u + last->du, v = last->v + last->dv;
+      const cv::Rect window(static_cast<int>(std::lround(u)) - kWindowW / 2, static_cast<int>(std::lround(v)) - kWindowH / 2,
+                            kWindowW, kWindowH);
+      const cv::Rect clipped = window & cv::Rect(0, 0, cam.params().width_px, cam.params().height_px);
+      out.pixels = static_cast<std::uint32_t>(clipped.area());
+      if (clipped.area() > 0) {
+        const cv::Mat w = cam.render_window(to_vec(scene->ball), radius, scene->field * 2 + camera, clipped);
+        c = sim::windowed_centroid(w, clipped.tl(), threshold);
+      }
+      co_await csp::compute(csp::ops(12.0 * out.pixels));  // threshold and three moment sums per pixel
+    } else {
+      // Lost: search the whole field, every fourth pixel of every other line.
+      const cv::Mat f = cam.render_field(to_vec(scene->ball), radius, scene->field * 2 + camera);
+      c = sim::windowed_centroid(f, {0, 0}, threshold);
+      out.pixels = static_cast<std::uint32_t>(f.total() / 8);
+      co_await csp::compute(csp::ops(12.0 * out.pixels));
+    }
+    if (c && c->area_px >= 4) {
+      out.found = true;
+      out.u = c->px.x();
+      out.v = c->px.y();
+      if (tracking) {
+        out.du = out.u - last->u;
+        out.dv = out.v - last->v;
+      }
+    }
+    last = out;
+    co_await hint_out.write(out);
+    co_await centroid.write(out);
+  }
+}
+
+// ---- processor 00: triangulation, observer, predictor, interpolator, mirror law --------
+
+/// Pairs the two cameras' centroids of each field and triangulates them (13).
+///   in  left0, left1, right0, right1: ImageCentroid, from the four boards
+///   out measurement: BallMeasurement
+Process triangulator(In<ImageCentroid> left0, In<ImageCentroid> left1, In<ImageCentroid> right0,
+                     In<ImageCentroid> right1, Out<BallMeasurement> measurement, JugglerRun* run) {
+  const sim::Camera left(run->scenario.plant.cameras.at(0)), right(run->scenario.plant.cameras.at(1));
+  std::map<std::uint64_t, std::pair<std::optional<ImageCentroid>, std::optional<ImageCentroid>>> fields;
+  for (;;) {
+    ImageCentroid c;
+    co_await csp::alt(csp::on(left0, [&](ImageCentroid x) { c = x; }), csp::on(left1, [&](ImageCentroid x) { c = x; }),
+                      csp::on(right0, [&](ImageCentroid x) { c = x; }), csp::on(right1, [&](ImageCentroid x) { c = x; }));
+    auto& pair = fields[c.field];
+    (c.camera == 0 ? pair.first : pair.second) = c;
+    while (fields.size() > 4) fields.erase(fields.begin());  // a partner that never came
+    if (!pair.first || !pair.second) continue;
+    const ImageCentroid l = *pair.first, r = *pair.second;
+    fields.erase(c.field);
+    if (!l.found || !r.found) continue;
+    const auto p = sim::triangulate(right, sim::Pixel(r.u, r.v), left, sim::Pixel(l.u, l.v));
+    co_await csp::compute(csp::flops(150));
+    if (p) co_await measurement.write({c.field, c.exposure_s, to_array(*p)});
+  }
+}
+
+/// The linear observer and the predictor over the vision delay (§2.3.2, §4.2).
+///   in  measurement: BallMeasurement, 60 Hz, stamped at exposure
+///   out estimate   : BallEstimate, carried forward to the time it is sent
+///   out log        : BallEstimate, the same, towards the user interface
+Process observer(In<BallMeasurement> measurement, Out<BallEstimate> estimate, Out<BallEstimate> log,
+                 BallObserver::Params params, bool predict, double gamma) {
+  const Vec3 g(0, 0, -gamma);
+  BallObserver obs(params, g);
+  for (;;) {
+    const BallMeasurement m = co_await measurement.read();
+    const auto e = obs.update(m);
+    co_await csp::compute(csp::flops(60));
+    if (!e) continue;
+    const double t = now_s(co_await csp::now());
+    // The predictor: integrate the delayed estimate forward to now. Switched off, the
+    // delayed estimate is passed on as if it were current.
+    BallEstimate out = predict ? advance(*e, t - e->t_s, g) : *e;
+    out.t_s = t;
+    co_await estimate.write(out);
+    co_await log.write(out);
+  }
+}
+
+/// Steps the 60 Hz estimates up to 1 kHz with the flight model (§4.2).
+///   in  estimate: BallEstimate
+///   out state   : BallEstimate, every millisecond once an estimate has come
+Process interpolator(In<BallEstimate> estimate, Out<BallEstimate> state, double gamma) {
+  const Vec3 g(0, 0, -gamma);
+  std::optional<BallEstimate> latest;
+  csp::Time next = co_await csp::now();
+  for (;;) {
+    bool tick = false;
+    co_await csp::pri_alt(csp::on(estimate, [&](BallEstimate e) { latest = e; }), csp::after(next, [&] { tick = true; }));
+    if (!tick) continue;
+    next += kMs;
+    if (!latest) continue;
+    const double t = now_s(co_await csp::now());
+    co_await csp::compute(csp::flops(20));
+    co_await state.write(advance(*latest, t - latest->t_s, g));
+  }
+}
+
+/// The mirror law (19)-(21) on every interpolated state (§4.3).
+///   in  state: BallEstimate, 1 kHz
+///   out reference_fb, reference_ff: Reference, to the feedback (10) and model-based (11) controllers
+Process mirror(In<BallEstimate> state, Out<Reference> reference_fb, Out<Reference> reference_ff, MirrorParams params,
+               sim::ArmGeometry geo) {
+  for (;;) {
+    const BallEstimate s = co_await state.read();
+    const auto r = mirror_law(geo, params, s);
+    co_await csp::compute(csp::flops(600));
+    if (!r) continue;
+    co_await reference_fb.write(*r);
+    co_await reference_ff.write(*r);
+  }
+}
+
+// ---- the controller: 11 (model based, 400 Hz) and 10 (feedback, 1 kHz) --------------------
+
+/// The model-based part of (22): M(q) q̈_d + C(q, q̇) q̇, plus gravity G(q), at 400 Hz.
+///   in  reference: Reference (buffered: the newest)
+///   in  arm      : ArmSample (buffered: the newest)
+///   out feedforward: Feedforward
+Process model_based(In<Reference> reference, In<ArmSample> arm, Out<Feedforward> feedforward, double rate_hz,
+                    sim::ArmDynamics model) {
+  const csp::Time period = csp::from_seconds(1 / rate_hz);
+  std::optional<Reference> ref;
+  std::optional<ArmSample> a;
+  for (csp::Time next = co_await csp::now();; next += period) {
+    co_await csp::sleep_until(next);
+    co_await poll(reference, &ref);
+    co_await poll(arm, &a);
+    if (!a) continue;
+    const Joints q = to_vec(a->q), qd = to_vec(a->qd);
+    const Joints qdd = ref && ref->active ? Joints(to_vec(ref->qdd)) : Joints::Zero();
+    const Joints tau = model.mass_matrix(q) * qdd + model.coriolis(q, qd) * qd + model.gravity_torque(q);
+    co_await csp::compute(csp::flops(500));
+    co_await feedforward.write({now_s(co_await csp::now()), to_array(tau)});
+  }
+}
+
+/// The feedback part of (22) at 1 kHz: τ = τ_ff + Kp (q_d - q) + Kd (q̇_d - q̇).
+///   in  reference: Reference; in feedforward: Feedforward; in joint0..2: JointSample
+///   out torque0..2: TorqueCommand, to the actuators; out arm: ArmSample, to 11;
+///   out log: ControlLog, towards the user interface (every 10 ms)
+Process feedback(In<Reference> reference, In<Feedforward> feedforward, std::vector<In<JointSample>> joints,
+                 std::vector<Out<TorqueCommand>> torques, Out<ArmSample> arm, Out<ControlLog> log, FeedbackGains gains,
+                 Joints home, sim::ArmDynamics model) {
+  std::optional<Reference> ref;
+  std::optional<Feedforward> ff;
+  std::array<std::optional<JointSample>, 3> js;
+  int count = 0;
+  for (csp::Time next = co_await csp::now();; next += kMs) {
+    co_await csp::sleep_until(next);
+    co_await poll(reference, &ref);
+    co_await poll(feedforward, &ff);
+    for (int i = 0; i < 3; ++i) co_await poll(joints[i], &js[i]);
+    if (!js[0] || !js[1] || !js[2]) continue;
+    const double t = now_s(co_await csp::now());
+    Joints q, qd;
+    for (int i = 0; i < 3; ++i) {
+      q[i] = js[i]->q;
+      qd[i] = js[i]->qd;
+    }
+    const bool active = ref && ref->active;
+    const Joints q_ref = active ? Joints(to_vec(ref->q)) : home;
+    const Joints qd_ref = active ? Joints(to_vec(ref->qd)) : Joints::Zero();
+    const Joints base = ff ? Joints(to_vec(ff->tau)) : model.gravity_torque(q);
+    const Joints tau = base + gains.kp.cwiseProduct(q_ref - q) + gains.kd.cwiseProduct(qd_ref - qd);
+    co_await csp::compute(csp::flops(40));
+    for (int i = 0; i < 3; ++i) co_await torques[i].write({t, tau[i]});
+    co_await arm.write({t, to_array(q), to_array(qd)});
+    if (++count % 10 == 0) co_await log.write({t, to_array(q), to_array(qd), to_array(q_ref), to_array(tau)});
+  }
+}
+
+// ---- the actuators (§4.5) and the user interface -----------------------------------------
+
+/// One joint's actuator node: passes torque commands to its motor behind interlocks,
+/// and reports the encoder. Interlocks: the torque limit; no torque that drives a joint
+/// further past its limit; torque off above the velocity limit; and a watchdog that
+/// turns the torque off when commands stop for `watchdog_ms`.
+///   in  command: TorqueCommand, from 10; in sensor: JointSample, from the encoder
+///   out state  : JointSample, to 10;     out motor: TorqueCommand, to the motor
+Process actuator(In<TorqueCommand> command, In<JointSample> sensor, Out<JointSample> state, Out<TorqueCommand> motor,
+                 int joint, double watchdog_ms, JugglerRun* run) {
+  const sim::ArmParams& arm = run->scenario.plant.arm;
+  const double limit = arm.torque_limit_Nm[joint];
+  std::optional<TorqueCommand> cmd;
+  std::optional<JointSample> s;
+  csp::Time last_command = -1;
+  bool tripped = false;
+  for (csp::Time next = co_await csp::now();; next += kMs) {
+    co_await csp::sleep_until(next);
+    co_await poll(sensor, &s);
+    if (s) co_await state.write(*s);
+    std::optional<TorqueCommand> fresh;
+    co_await poll(command, &fresh);
+    const csp::Time now = co_await csp::now();
+    if (fresh) {
+      cmd = fresh;
+      last_command = now;
+    }
+    double tau = cmd ? std::clamp(cmd->tau, -limit, limit) : 0.0;
+    if (last_command < 0 || now - last_command > csp::from_seconds(watchdog_ms * 1e-3)) tau = 0;  // watchdog
+    if (s) {
+      if ((s->q >= arm.joint_max_rad[joint] && tau > 0) || (s->q <= arm.joint_min_rad[joint] && tau < 0)) tau = 0;
+      if (std::abs(s->qd) > arm.velocity_limit_rad_s[joint]) {
+        if (!tripped) ++run->recorder.interlock_trips;
+        tripped = true;
+      } else if (std::abs(s->qd) < 0.8 * arm.velocity_limit_rad_s[joint]) {
+        tripped = false;
+      }
+      if (tripped) tau = 0;
+    }
+    co_await csp::compute(csp::ops(80));
+    co_await motor.write({now_s(now), tau});
+  }
+}
+
+/// The logger on the user-interface node: what the network reports of itself.
+///   in control : ControlLog, from 10 via 12; in estimate: BallEstimate, from 00
+Process logger(In<ControlLog> control, In<BallEstimate> estimate, JugglerRun* run) {
+  Recorder& rec = run->recorder;
+  for (;;) {
+    co_await csp::alt(csp::on(control,
+                              [&](ControlLog c) {
+                                if (rec.controls.size() >= 2) rec.controls.erase(rec.controls.begin());
+                                rec.controls.push_back(c);
+                              }),
+                      csp::on(estimate, [&](BallEstimate e) {
+                        rec.last_estimate = e;
+                        ++rec.estimates;
+                      }));
+  }
+}
+
+}  // namespace
+
+void register_juggler(topology::Registry& r) {
+  using topology::Context;
+  using topology::PortDecl;
+  const auto* field = &r.message<FieldScene>("FieldScene");
+  const auto* centroid = &r.message<ImageCentroid>("ImageCentroid");
+  const auto* meas = &r.message<BallMeasurement>("BallMeasurement");
+  const auto* est = &r.message<BallEstimate>("BallEstimate");
+  const auto* ref = &r.message<Reference>("Reference");
+  const auto* ffw = &r.message<Feedforward>("Feedforward");
+  const auto* arm = &r.message<ArmSample>("ArmSample");
+  const auto* joint = &r.message<JointSample>("JointSample");
+  const auto* torque = &r.message<TorqueCommand>("TorqueCommand");
+  const auto* clog = &r.message<ControlLog>("ControlLog");
+  auto run_of = [](Context& c) { return static_cast<JugglerRun*>(c.user()); };
+
+  r.add({"plant", "the physical world: ball, arm, motors, encoders, cameras",
+         {{"field_l0", false, field}, {"field_l1", false, field}, {"field_r0", false, field}, {"field_r1", false, field},
+          {"joint0", false, joint}, {"joint1", false, joint}, {"joint2", false, joint},
+          {"torque0", true, torque}, {"torque1", true, torque}, {"torque2", true, torque}},
+         [=](Context& c) {
+           return plant_process({c.out<FieldScene>("field_l0"), c.out<FieldScene>("field_l1"), c.out<FieldScene>("field_r0"),
+                                 c.out<FieldScene>("field_r1")},
+                                {c.out<JointSample>("joint0"), c.out<JointSample>("joint1"), c.out<JointSample>("joint2")},
+                                {c.in<TorqueCommand>("torque0"), c.in<TorqueCommand>("torque1"), c.in<TorqueCommand>("torque2")},
+                                run_of(c));
+         }});
+  r.add({"pixel_processor", "a CYCLOPS memory board: windowed first-moment centroid of every other field",
+         {{"field", true, field}, {"hint_in", true, centroid}, {"hint_out", false, centroid}, {"centroid", false, centroid}},
+         [=](Context& c) {
+           return pixel_processor(c.in<FieldScene>("field"), c.in<ImageCentroid>("hint_in"), c.out<ImageCentroid>("hint_out"),
+                                  c.out<ImageCentroid>("centroid"), static_cast<std::uint32_t>(c.integer("camera", 0, 0, 1)),
+                                  c.number("threshold", 128, 1, 254), run_of(c));
+         }});
+  r.add({"triangulator", "stereo triangulation (13) of each field's pair of centroids",
+         {{"left0", true, centroid}, {"left1", true, centroid}, {"right0", true, centroid}, {"right1", true, centroid},
+          {"measurement", false, meas}},
+         [=](Context& c) {
+           return triangulator(c.in<ImageCentroid>("left0"), c.in<ImageCentroid>("left1"), c.in<ImageCentroid>("right0"),
+                               c.in<ImageCentroid>("right1"), c.out<BallMeasurement>("measurement"), run_of(c));
+         }});
+  r.add({"observer", "linear observer of the ball's state, and the predictor over the vision delay",
+         {{"measurement", true, meas}, {"estimate", false, est}, {"log", false, est}},
+         [=](Context& c) {
+           BallObserver::Params p;
+           p.alpha = c.number("alpha", p.alpha, 0, 1);
+           p.beta = c.number("beta", p.beta, 0, 2);
+           p.reacquire_m = c.number("reacquire_m", p.reacquire_m, 0.001, 1);
+           return observer(c.in<BallMeasurement>("measurement"), c.out<BallEstimate>("estimate"), c.out<BallEstimate>("log"), p,
+                           c.flag("predictor", true), run_of(c)->scenario.plant.gravity.magnitude_m_s2);
+         }});
+  r.add({"interpolator", "steps 60 Hz estimates up to 1 kHz with the flight model",
+         {{"estimate", true, est}, {"state", false, est}},
+         [=](Context& c) {
+           return interpolator(c.in<BallEstimate>("estimate"), c.out<BallEstimate>("state"),
+                               run_of(c)->scenario.plant.gravity.magnitude_m_s2);
+         }});
+  r.add({"mirror", "the mirror law (19)-(21) with exact derivatives",
+         {{"state", true, est}, {"reference_fb", false, ref}, {"reference_ff", false, ref}},
+         [=](Context& c) {
+           const sim::PlantParams& pp = run_of(c)->scenario.plant;
+           const double alpha = pp.ball.restitution;
+           MirrorParams m{c.number("kappa0", (1 - alpha) / (1 + alpha), -2, 2), c.number("kappa1", -0.02, -1, 1),
+                          c.number("kappa00", -0.1, -5, 5), c.number("kappa01", -0.07, -5, 5), c.number("kappa10", 0.05, -5, 5),
+                          c.number("kappa11", 0.035, -5, 5), pp.target_apex_m, pp.ball.radius_m, pp.gravity.magnitude_m_s2};
+           return mirror(c.in<BallEstimate>("state"), c.out<Reference>("reference_fb"), c.out<Reference>("reference_ff"), m,
+                         {pp.arm.d2_m, pp.arm.dg_m});
+         }});
+  r.add({"model_based", "the model-based part of (22), M q̈_d + C q̇ + G, at 400 Hz",
+         {{"reference", true, ref}, {"arm", true, arm}, {"feedforward", false, ffw}},
+         [=](Context& c) {
+           const sim::PlantParams& pp = run_of(c)->scenario.plant;
+           return model_based(c.in<Reference>("reference"), c.in<ArmSample>("arm"), c.out<Feedforward>("feedforward"),
+                              c.number("rate_hz", 400, 1, 10000), sim::ArmDynamics(pp.arm, sim::Vec3(0, 0, -pp.gravity.magnitude_m_s2)));
+         }});
+  r.add({"feedback", "the feedback part of (22) at 1 kHz",
+         {{"reference", true, ref}, {"feedforward", true, ffw}, {"joint0", true, joint}, {"joint1", true, joint},
+          {"joint2", true, joint}, {"torque0", false, torque}, {"torque1", false, torque}, {"torque2", false, torque},
+          {"arm", false, arm}, {"log", false, clog}},
+         [=](Context& c) {
+           const Scenario& sc = run_of(c)->scenario;
+           const sim::ArmDynamics model(sc.plant.arm, sim::Vec3(0, 0, -sc.plant.gravity.magnitude_m_s2));
+           const FeedbackGains g = feedback_gains(model, sc.home_q, c.number("omega_rad_s", 40, 1, 1000), c.number("zeta", 1.0, 0, 10));
+           return feedback(c.in<Reference>("reference"), c.in<Feedforward>("feedforward"),
+                           {c.in<JointSample>("joint0"), c.in<JointSample>("joint1"), c.in<JointSample>("joint2")},
+                           {c.out<TorqueCommand>("torque0"), c.out<TorqueCommand>("torque1"), c.out<TorqueCommand>("torque2")},
+                           c.out<ArmSample>("arm"), c.out<ControlLog>("log"), g, sc.home_q, model);
+         }});
+  r.add({"actuator", "one joint's actuator node with its safety interlocks (§4.5)",
+         {{"command", true, torque}, {"sensor", true, joint}, {"state", false, joint}, {"motor", false, torque}},
+         [=](Context& c) {
+           return actuator(c.in<TorqueCommand>("command"), c.in<JointSample>("sensor"), c.out<JointSample>("state"),
+                           c.out<TorqueCommand>("motor"), static_cast<int>(c.integer("joint", 0, 0, 2)),
+                           c.number("watchdog_ms", 5, 1, 1000), run_of(c));
+         }});
+  r.add({"logger", "the user interface's logger", {{"control", true, clog}, {"estimate", true, est}},
+         [=](Context& c) { return logger(c.in<ControlLog>("control"), c.in<BallEstimate>("estimate"), run_of(c)); }});
+}
+
+namespace {
+sim::Vec3 vec3(const toml::table& t, const char* key, sim::Vec3 fallback, const topology::Topology& topo) {
+  const toml::node* n = t.get(key);
+  if (!n) return fallback;
+  const toml::array* a = n->as_array();
+  if (!a || a->size() != 3 || !(*a)[0].value<double>() || !(*a)[1].value<double>() || !(*a)[2].value<double>()) {
+    throw topology::Error({topo.file, static_cast<int>(n->source().begin.line), static_cast<int>(n->source().begin.column)},
+                          fmt::format("scenario '{}' must be three numbers, like [0.5, 0.0, 0.68]", key));
+  }
+  return {*(*a)[0].value<double>(), *(*a)[1].value<double>(), *(*a)[2].value<double>()};
+}
+double number(const toml::table& t, const char* key, double fallback, const topology::Topology& topo) {
+  const toml::node* n = t.get(key);
+  if (!n) return fallback;
+  const auto v = n->value<double>();
+  if (!v) {
+    throw topology::Error({topo.file, static_cast<int>(n->source().begin.line), static_cast<int>(n->source().begin.column)},
+                          fmt::format("scenario '{}' must be a number", key));
+  }
+  return *v;
+}
+}  // namespace
+
+Scenario scenario_from(const topology::Topology& t, std::uint64_t seed) {
+  Scenario s;
+  const toml::table& sc = t.scenario;
+  sim::PlantParams& p = s.plant;
+  p.seed = seed;
+  p.target_apex_m = vec3(sc, "target_apex_m", p.target_apex_m, t);
+  p.paddle.normal_noise_rad = number(sc, "paddle_noise_rad", p.paddle.normal_noise_rad, t);
+  p.gravity.tilt_rad = number(sc, "gravity_tilt_rad", p.gravity.tilt_rad, t);
+  for (auto& c : p.cameras) c.pixel_noise = number(sc, "pixel_noise", c.pixel_noise, t);
+  s.ball_start_m = vec3(sc, "ball_start_m", p.target_apex_m, t);
+  s.ball_velocity_m_s = vec3(sc, "ball_velocity_m_s", sim::Vec3::Zero(), t);
+  s.reserve_after_s = number(sc, "reserve_after_s", s.reserve_after_s, t);
+  if (const toml::array* a = sc["perturbations"].as_array()) {
+    for (const toml::node& n : *a) {
+      const toml::table* e = n.as_table();
+      if (!e) continue;
+      s.perturbations.push_back({number(*e, "t_s", 0, t), vec3(*e, "dv_m_s", sim::Vec3::Zero(), t)});
+    }
+  }
+  try {
+    p.validate();
+  } catch (const std::invalid_argument& e) {
+    throw topology::Error(t.scenario_where, e.what());
+  }
+  // Home: the paddle horizontal under the target, where the ball is first met.
+  const sim::ArmGeometry geo{p.arm.d2_m, p.arm.dg_m};
+  const Vec3 under(p.target_apex_m.x(), p.target_apex_m.y(), p.arm.dg_m);
+  const auto ik = sim::inverse_kinematics(geo, under, 0.0);
+  if (!ik) throw topology::Error(t.scenario_where, "scenario target_apex_m is out of the arm's reach");
+  s.home_q = vec3(sc, "home_q", ik->q, t);
+  return s;
+}
+
+}  // namespace nodes

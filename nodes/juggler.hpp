@@ -1,0 +1,81 @@
+// nodes/juggler.hpp: the juggler's processes (paper §4) and what one run shares.
+//
+// Each process is a coroutine whose ports are its parameters; the topology file places
+// and wires them (topology/yale_juggler.toml, docs/juggler.md). register_juggler() adds
+// their types, with typed ports, to a topology registry.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "csp/csp.hpp"
+#include "nodes/algorithms.hpp"
+#include "nodes/messages.hpp"
+#include "sim/params.hpp"
+#include "sim/plant.hpp"
+#include "topology/topology.hpp"
+
+namespace nodes {
+
+/// An impulse on the ball in flight.
+struct Perturbation {
+  double t_s;
+  sim::Vec3 dv_m_s;
+};
+
+/// The scenario: the world's parameters and where the ball starts (docs/juggler.md).
+struct Scenario {
+  sim::PlantParams plant = sim::default_params();
+  sim::Vec3 ball_start_m{0.5, 0.0, 0.68};
+  sim::Vec3 ball_velocity_m_s{0, 0, 0};
+  sim::Joints home_q{0, 0, 0};            // filled from the target by default
+  double reserve_after_s = 1.0;           // a dropped ball is served again after this
+  std::vector<Perturbation> perturbations;
+};
+
+/// An apex of the ball's flight after an impact.
+struct Apex {
+  double t_s;
+  sim::Vec3 p;
+  std::uint64_t impact;  // index of the impact it follows
+  bool in_run_after_20;  // counted in the steady-state statistics
+};
+
+/// What a run records: the simulator's ground truth (probes of the plant, not messages
+/// of the network) and the network's own view, as the logger on the UI node gets it.
+struct Recorder {
+  // Ground truth.
+  std::vector<sim::Impact> impacts;
+  std::vector<Apex> apexes;
+  std::uint64_t drops = 0;
+  std::uint64_t run_impacts = 0;          // impacts since the last serve
+  std::uint64_t longest_run_impacts = 0;
+  std::vector<std::pair<double, sim::Vec3>> trajectory;  // ball positions for the picture
+  double trajectory_until_s = 60;                        // keeps this many seconds
+  double last_t_s = 0;
+  // The network's view.
+  std::optional<BallEstimate> last_estimate;
+  std::vector<ControlLog> controls;
+  std::uint64_t estimates = 0;
+  std::uint64_t interlock_trips = 0;
+  // The CSV log (time, ball, estimate, q, q_d, torques, impacts), when asked for.
+  std::function<void(const std::string&)> log_line;
+  double log_period_s = 0.001;
+};
+
+/// What every factory is handed (Context::user()).
+struct JugglerRun {
+  Scenario scenario;
+  Recorder recorder;
+};
+
+/// Adds every juggler process type to `r`.
+void register_juggler(topology::Registry& r);
+
+/// Reads a topology file's [scenario] table (plus the seed) into a Scenario.
+Scenario scenario_from(const topology::Topology& t, std::uint64_t seed);
+
+}  // namespace nodes

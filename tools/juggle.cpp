@@ -1,0 +1,191 @@
+// tools/juggle.cpp: running the juggler and reporting what it did.
+#include "juggle.hpp"
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <stdexcept>
+
+#include "nodes/juggler.hpp"
+#include "topology/topology.hpp"
+
+namespace tools {
+
+namespace {
+
+struct ApexStats {
+  std::size_t n = 0;
+  double height_rms = 0, horizontal_rms = 0;
+};
+
+ApexStats apex_stats(const nodes::Recorder& r, const sim::Vec3& target) {
+  ApexStats s;
+  double h2 = 0, x2 = 0;
+  for (const auto& a : r.apexes) {
+    if (!a.in_run_after_20) continue;
+    ++s.n;
+    h2 += std::pow(a.p.z() - target.z(), 2);
+    x2 += std::pow(a.p.x() - target.x(), 2) + std::pow(a.p.y() - target.y(), 2);
+  }
+  if (s.n) {
+    s.height_rms = std::sqrt(h2 / static_cast<double>(s.n));
+    s.horizontal_rms = std::sqrt(x2 / static_cast<double>(s.n));
+  }
+  return s;
+}
+
+// The paper's Figure 2: the ball's trajectory in the X-Y, X-Z and Y-Z planes.
+void write_figure(const std::string& path, const nodes::Recorder& r, const sim::Vec3& target) {
+  constexpr int kPanel = 420, kMargin = 50;
+  cv::Mat img(kPanel + 2 * kMargin, 3 * kPanel + 4 * kMargin, CV_8UC3, cv::Scalar(255, 255, 255));
+  struct Axis {
+    int index;
+    double lo, hi;
+    const char* name;
+  };
+  const double h = 0.35;  // horizontal half-range around the target, m
+  const Axis ax{0, target.x() - h, target.x() + h, "X (m)"}, ay{1, target.y() - h, target.y() + h, "Y (m)"};
+  const Axis az{2, -0.05, target.z() + 0.2, "Z (m)"};
+  const std::pair<Axis, Axis> panels[3] = {{ax, ay}, {ax, az}, {ay, az}};
+  const char* titles[3] = {"(i) X-Y projection", "(ii) X-Z projection", "(iii) Y-Z projection"};
+  for (int p = 0; p < 3; ++p) {
+    const auto& [u, v] = panels[p];
+    const cv::Point origin(kMargin + p * (kPanel + kMargin), kMargin);
+    auto to_px = [&](const sim::Vec3& x) {
+      const double fu = (x[u.index] - u.lo) / (u.hi - u.lo), fv = (x[v.index] - v.lo) / (v.hi - v.lo);
+      return cv::Point(origin.x + static_cast<int>(fu * kPanel), origin.y + kPanel - static_cast<int>(fv * kPanel));
+    };
+    cv::rectangle(img, cv::Rect(origin, cv::Size(kPanel, kPanel)), cv::Scalar(0, 0, 0), 1);
+    for (std::size_t i = 1; i < r.trajectory.size(); ++i) {
+      if (r.trajectory[i].first - r.trajectory[i - 1].first > 0.05) continue;  // a re-serve
+      cv::line(img, to_px(r.trajectory[i - 1].second), to_px(r.trajectory[i].second), cv::Scalar(160, 60, 20), 1, cv::LINE_AA);
+    }
+    cv::drawMarker(img, to_px(target), cv::Scalar(0, 0, 220), cv::MARKER_CROSS, 14, 2);
+    cv::putText(img, titles[p], {origin.x, origin.y - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    for (int k = 0; k <= 4; ++k) {
+      const double fu = u.lo + (u.hi - u.lo) * k / 4, fv = v.lo + (v.hi - v.lo) * k / 4;
+      cv::putText(img, fmt::format("{:.2f}", fu), {origin.x + k * kPanel / 4 - 14, origin.y + kPanel + 16},
+                  cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(60, 60, 60), 1, cv::LINE_AA);
+      cv::putText(img, fmt::format("{:.2f}", fv), {origin.x - 42, origin.y + kPanel - k * kPanel / 4 + 4},
+                  cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(60, 60, 60), 1, cv::LINE_AA);
+    }
+    cv::putText(img, u.name, {origin.x + kPanel / 2 - 20, origin.y + kPanel + 34}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
+                cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    cv::putText(img, v.name, {origin.x + 4, origin.y + 14}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  }
+  if (!cv::imwrite(path, img)) throw std::runtime_error(fmt::format("figure: cannot write '{}'", path));
+}
+
+}  // namespace
+
+int run(const RunOptions& o) {
+  topology::Registry registry;
+  nodes::register_juggler(registry);
+  topology::Topology topo = topology::load(o.topology, registry);
+  if (o.predictor_off) {
+    for (auto& p : topo.processes) {
+      if (p.type == "observer") p.params.insert_or_assign("predictor", false);
+    }
+  }
+  if (o.clock != "virtual") {
+    fmt::print(stderr, "patchpanel: --clock {}: only the virtual clock is implemented yet; valid: virtual\n", o.clock);
+    return 2;
+  }
+  auto run = std::make_unique<nodes::JugglerRun>();
+  run->scenario = nodes::scenario_from(topo, o.seed);
+  std::ofstream log;
+  if (!o.log_path.empty()) {
+    log.open(o.log_path);
+    if (!log) throw std::runtime_error(fmt::format("--log: cannot write '{}'", o.log_path));
+    log << "t_s,ball_x,ball_y,ball_z,est_x,est_y,est_z,q1,q2,q3,qref1,qref2,qref3,tau1,tau2,tau3,impacts\n";
+    run->recorder.log_line = [&](const std::string& line) { log << line << '\n'; };
+  }
+  csp::Kernel k(o.seed);
+  topology::Network net(k, topo, registry, run.get());
+  if (!o.trace_path.empty()) k.trace_to(o.trace_path);
+
+  const auto start = std::chrono::steady_clock::now();
+  auto wall = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
+  const bool tty = isatty(2);
+  double last_print = 0;
+  const sim::Vec3 target = run->scenario.plant.target_apex_m;
+  const double chunk_s = std::min(1.0, o.duration_s);
+  for (double t = chunk_s;; t = std::min(o.duration_s, t + chunk_s)) {
+    k.run_until(csp::from_seconds(t));
+    if (o.progress && (wall() - last_print > 2 || t >= o.duration_s)) {
+      last_print = wall();
+      const ApexStats s = apex_stats(run->recorder, target);
+      fmt::print(stderr, "{}t = {:.0f} / {:.0f} s: {} impacts, {} drops, longest run {}, apex error {:.1f} cm rms, {:.0f}x real time{}",
+                 tty ? "\r" : "", t, o.duration_s, run->recorder.impacts.size(), run->recorder.drops,
+                 run->recorder.longest_run_impacts, s.height_rms * 100, t / std::max(1e-9, wall()), tty ? "  " : "\n");
+    }
+    if (t >= o.duration_s) break;
+  }
+  if (o.progress && tty) fmt::print(stderr, "\n");
+  const double wall_s = wall();
+  const ApexStats s = apex_stats(run->recorder, target);
+  const nodes::Recorder& r = run->recorder;
+
+  nlohmann::ordered_json j;
+  j["topology"] = o.topology;
+  j["clock"] = o.clock;
+  j["seed"] = o.seed;
+  j["sim_seconds"] = o.duration_s;
+  j["wall_seconds"] = wall_s;
+  j["speed_vs_real_time"] = o.duration_s / wall_s;
+  j["impacts"] = r.impacts.size();
+  j["drops"] = r.drops;
+  j["longest_run_impacts"] = r.longest_run_impacts;
+  j["apex_height_error_rms_m"] = s.height_rms;
+  j["apex_horizontal_error_rms_m"] = s.horizontal_rms;
+  j["apexes_counted"] = s.n;
+  j["target_apex_m"] = {target.x(), target.y(), target.z()};
+  j["predictor"] = !o.predictor_off;
+  j["interlock_trips"] = r.interlock_trips;
+  j["estimates"] = r.estimates;
+  nlohmann::ordered_json load;
+  for (const auto& p : k.processors()) {
+    load[p->name()] = static_cast<double>(p->busy_ns(csp::Priority::high) + p->busy_ns(csp::Priority::low)) /
+                      static_cast<double>(std::max<csp::Time>(1, k.now()));
+  }
+  j["processor_load"] = load;
+  const std::string summary = j.dump(2);
+  if (!o.summary_path.empty()) {
+    std::ofstream f(o.summary_path);
+    if (!f) throw std::runtime_error(fmt::format("--summary-json: cannot write '{}'", o.summary_path));
+    f << summary << '\n';
+  }
+  if (!o.figure_path.empty()) write_figure(o.figure_path, r, target);
+  fmt::print("{}: {:.0f} s simulated in {:.1f} s ({:.0f}x real time): {} impacts, {} drops, longest run {} impacts; "
+             "apex error {:.1f} cm rms in height, {:.1f} cm horizontally (after the first 20 impacts of each run)\n",
+             topo.name, o.duration_s, wall_s, o.duration_s / wall_s, r.impacts.size(), r.drops, r.longest_run_impacts,
+             s.height_rms * 100, s.horizontal_rms * 100);
+  if (!o.summary_path.empty()) fmt::print("summary: {}\n", o.summary_path);
+  if (!o.figure_path.empty()) fmt::print("figure:  {}\n", o.figure_path);
+  if (!o.log_path.empty()) fmt::print("log:     {}\n", o.log_path);
+  if (!o.trace_path.empty()) fmt::print("trace:   {}\n", o.trace_path);
+  return 0;
+}
+
+int topo(const std::string& path, const std::string& dot_path) {
+  topology::Registry registry;
+  nodes::register_juggler(registry);
+  const topology::Topology t = topology::load(path, registry);
+  fmt::print("{}", topology::summary(t));
+  if (!dot_path.empty()) {
+    std::ofstream f(dot_path);
+    if (!f) throw std::runtime_error(fmt::format("--dot: cannot write '{}'", dot_path));
+    f << topology::dot(t, registry);
+    fmt::print("DOT written to {}\n", dot_path);
+  }
+  return 0;
+}
+
+}  // namespace tools

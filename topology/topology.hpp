@@ -1,0 +1,208 @@
+// topology/topology.hpp: a network described by a topology file, and its loader.
+//
+// The file (TOML) lists processors, links, processes and channels (docs/topology.md).
+// load() parses and validates all of it against a Registry of process types before
+// anything runs; every error is one line: file:line:col, what was expected, what was
+// found, and the valid choices. build() then creates the kernel's processors, links,
+// channels (with routing and buffers) and processes.
+#pragma once
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <typeindex>
+#include <vector>
+
+#include <toml++/toml.h>
+
+#include "csp/csp.hpp"
+
+namespace topology {
+
+/// A position in the topology file, for messages.
+struct Where {
+  std::string file;
+  int line = 0, col = 0;
+  std::string str() const { return file + ":" + std::to_string(line) + ":" + std::to_string(col); }
+};
+
+/// Bad input in a topology file: the message starts with file:line:col.
+class Error : public std::runtime_error {
+ public:
+  Error(const Where& w, const std::string& msg) : std::runtime_error(w.str() + ": " + msg) {}
+};
+
+// ---- process types ----------------------------------------------------------------------
+
+class Context;
+
+/// The operations the network needs on one message type, without knowing it.
+struct MessageType {
+  std::string name;
+  std::type_index type = typeid(void);
+  std::function<std::unique_ptr<csp::ChannelCore>(std::string name, csp::Link* link)> make_channel;
+  std::function<csp::Process(csp::ChannelCore* in, csp::ChannelCore* out)> forward;
+  std::function<csp::Process(csp::ChannelCore* in, csp::ChannelCore* out, std::size_t n)> fifo;
+  std::function<csp::Process(csp::ChannelCore* in, csp::ChannelCore* out)> overwrite;
+
+  template <class T>
+  static MessageType of(std::string name);
+};
+
+/// A port of a process type: its name, direction and message type.
+struct PortDecl {
+  std::string name;
+  bool input;
+  const MessageType* type;
+};
+
+/// A kind of process the topology can place: its ports and how to start one.
+struct ProcessType {
+  std::string name;
+  std::string summary;
+  std::vector<PortDecl> ports;
+  std::function<csp::Process(Context&)> make;
+};
+
+/// The process types a topology may use.
+class Registry {
+ public:
+  template <class T>
+  const MessageType& message(const std::string& name) {
+    auto [it, fresh] = messages_.try_emplace(name, MessageType::of<T>(name));
+    return it->second;
+  }
+  void add(ProcessType t) { types_.emplace(t.name, std::move(t)); }
+  const ProcessType* find(const std::string& name) const {
+    auto it = types_.find(name);
+    return it == types_.end() ? nullptr : &it->second;
+  }
+  std::string names() const;
+  const std::map<std::string, ProcessType>& types() const { return types_; }
+
+ private:
+  std::map<std::string, MessageType> messages_;
+  std::map<std::string, ProcessType> types_;
+};
+
+// ---- the file's contents ------------------------------------------------------------------
+
+struct ProcessorSpec {
+  std::string id, kind, host;
+  Where where;
+};
+struct LinkSpec {
+  std::string a, b;
+  int port_a = 0, port_b = 0;
+  csp::LinkParams params;
+  Where where;
+};
+struct ProcessSpec {
+  std::string name, type, processor;
+  csp::Priority priority = csp::Priority::low;
+  toml::table params;
+  Where where, params_where;
+};
+struct ChannelSpec {
+  std::string from_process, from_port, to_process, to_port;
+  enum class Buffer { none, overwrite, fifo } buffer = Buffer::none;
+  std::size_t capacity = 0;
+  bool bus = false;  // via = "bus": a hardware path (a camera's pixel bus, a motor's interface), no link
+  Where where;
+};
+
+/// A validated network.
+struct Topology {
+  std::string file;
+  std::string name;
+  bool strict_routing = true;
+  std::vector<ProcessorSpec> processors;
+  std::vector<LinkSpec> links;
+  std::vector<ProcessSpec> processes;
+  std::vector<ChannelSpec> channels;
+  toml::table scenario;
+  Where scenario_where;
+};
+
+/// Parses and validates `path`; throws topology::Error.
+Topology load(const std::string& path, const Registry& registry);
+/// The same from text (for tests); `name` stands for the file in messages.
+Topology parse(const std::string& text, const std::string& name, const Registry& registry);
+
+// ---- building -----------------------------------------------------------------------------
+
+/// What a process type's factory sees: its ports, its parameters, the run's shared state.
+class Context {
+ public:
+  template <class T>
+  csp::In<T> in(const std::string& port) const {
+    return csp::In<T>(static_cast<csp::Channel<T>*>(channel(port, true)));
+  }
+  template <class T>
+  csp::Out<T> out(const std::string& port) const {
+    return csp::Out<T>(static_cast<csp::Channel<T>*>(channel(port, false)));
+  }
+  /// A number parameter in [lo, hi], or `fallback` if absent; throws Error naming it.
+  double number(const std::string& key, double fallback, double lo, double hi) const;
+  /// A boolean parameter.
+  bool flag(const std::string& key, bool fallback) const;
+  /// An integer parameter in [lo, hi].
+  std::int64_t integer(const std::string& key, std::int64_t fallback, std::int64_t lo, std::int64_t hi) const;
+
+  const ProcessSpec& spec() const { return *spec_; }
+  void* user() const { return user_; }
+
+ private:
+  friend class Network;
+  csp::ChannelCore* channel(const std::string& port, bool input) const;
+  const ProcessSpec* spec_ = nullptr;
+  std::map<std::string, csp::ChannelCore*> ports_;
+  void* user_ = nullptr;
+};
+
+/// A topology instantiated on a kernel: owns the channels.
+class Network {
+ public:
+  /// Creates everything in `k`; `user` is handed to every factory (the run's shared state).
+  Network(csp::Kernel& k, const Topology& t, const Registry& r, void* user);
+  /// Channels created, including forwarding hops and buffers.
+  std::size_t channel_count() const { return channels_.size(); }
+  /// Processes started, including forwarders and buffers.
+  std::size_t process_count() const { return processes_; }
+
+ private:
+  std::vector<std::unique_ptr<csp::ChannelCore>> channels_;
+  std::size_t processes_ = 0;
+};
+
+/// A one-paragraph summary of a topology (for `patchpanel topo`).
+std::string summary(const Topology& t);
+/// Graphviz DOT: processors as clusters of their processes, links as edges (Figure 4).
+std::string dot(const Topology& t, const Registry& r);
+
+// ---- implementation of MessageType::of -----------------------------------------------------
+
+namespace detail {
+template <class T>
+csp::Process forward(csp::In<T> in, csp::Out<T> out) {
+  for (;;) co_await out.write(co_await in.read());
+}
+}  // namespace detail
+
+template <class T>
+MessageType MessageType::of(std::string name) {
+  MessageType m;
+  m.name = std::move(name);
+  m.type = typeid(T);
+  m.make_channel = [](std::string n, csp::Link* l) { return std::make_unique<csp::Channel<T>>(std::move(n), l); };
+  auto in = [](csp::ChannelCore* c) { return csp::In<T>(static_cast<csp::Channel<T>*>(c)); };
+  auto out = [](csp::ChannelCore* c) { return csp::Out<T>(static_cast<csp::Channel<T>*>(c)); };
+  m.forward = [=](csp::ChannelCore* i, csp::ChannelCore* o) { return detail::forward<T>(in(i), out(o)); };
+  m.fifo = [=](csp::ChannelCore* i, csp::ChannelCore* o, std::size_t n) { return csp::fifo_buffer<T>(in(i), out(o), n); };
+  m.overwrite = [=](csp::ChannelCore* i, csp::ChannelCore* o) { return csp::overwriting_buffer<T>(in(i), out(o)); };
+  return m;
+}
+
+}  // namespace topology
