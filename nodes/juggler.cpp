@@ -22,12 +22,6 @@ constexpr csp::Time kMs = csp::milliseconds(1);
 
 double now_s(csp::Time t) { return csp::seconds(t); }
 
-// Takes the newest value waiting on `in`, if any, without waiting: PRI ALT with SKIP.
-template <class T>
-csp::Process poll(In<T> in, std::optional<T>* into) {
-  co_await csp::pri_alt(csp::on(in, [&](T v) { *into = std::move(v); }), csp::skip());
-}
-
 // ---- the plant (not a transputer: the physical world) ----------------------------------
 
 /// The ball, the arm's motors and encoders, and the two cameras' digitisers.
@@ -257,6 +251,10 @@ Process interpolator(In<BallEstimate> estimate, Out<BallEstimate> state, double 
 ///   out reference_fb, reference_ff: Reference, to the feedback (10) and model-based (11) controllers
 Process mirror(In<BallEstimate> state, Out<Reference> reference_fb, Out<Reference> reference_ff, MirrorParams params,
                sim::ArmGeometry geo) {
+  // Until the ball is seen the controller holds the arm at home: say so at once, so
+  // that the controllers' "latest value" inputs have a value from the start.
+  co_await reference_fb.write(Reference{});
+  co_await reference_ff.write(Reference{});
   for (;;) {
     const BallEstimate s = co_await state.read();
     const auto r = mirror_law(geo, params, s);
@@ -274,17 +272,16 @@ Process mirror(In<BallEstimate> state, Out<Reference> reference_fb, Out<Referenc
 ///   in  arm      : ArmSample (buffered: the newest)
 ///   out feedforward: Feedforward
 Process model_based(In<Reference> reference, In<ArmSample> arm, Out<Feedforward> feedforward, double rate_hz,
-                    sim::ArmDynamics model) {
+                    sim::ArmDynamics model, Joints home) {
   const csp::Time period = csp::from_seconds(1 / rate_hz);
-  std::optional<Reference> ref;
-  std::optional<ArmSample> a;
+  // Gravity at home first, so that the feedback's input has a value before any arm sample.
+  co_await feedforward.write({0, to_array(model.gravity_torque(home))});
   for (csp::Time next = co_await csp::now();; next += period) {
     co_await csp::sleep_until(next);
-    co_await poll(reference, &ref);
-    co_await poll(arm, &a);
-    if (!a) continue;
-    const Joints q = to_vec(a->q), qd = to_vec(a->qd);
-    const Joints qdd = ref && ref->active ? Joints(to_vec(ref->qdd)) : Joints::Zero();
+    const Reference ref = co_await reference.read();  // both inputs hold the newest value
+    const ArmSample a = co_await arm.read();
+    const Joints q = to_vec(a.q), qd = to_vec(a.qd);
+    const Joints qdd = ref.active ? Joints(to_vec(ref.qdd)) : Joints::Zero();
     const Joints tau = model.mass_matrix(q) * qdd + model.coriolis(q, qd) * qd + model.gravity_torque(q);
     co_await csp::compute(csp::flops(500));
     co_await feedforward.write({now_s(co_await csp::now()), to_array(tau)});
@@ -297,27 +294,24 @@ Process model_based(In<Reference> reference, In<ArmSample> arm, Out<Feedforward>
 ///   out log: ControlLog, towards the user interface (every 10 ms)
 Process feedback(In<Reference> reference, In<Feedforward> feedforward, std::vector<In<JointSample>> joints,
                  std::vector<Out<TorqueCommand>> torques, Out<ArmSample> arm, Out<ControlLog> log, FeedbackGains gains,
-                 Joints home, sim::ArmDynamics model) {
-  std::optional<Reference> ref;
-  std::optional<Feedforward> ff;
-  std::array<std::optional<JointSample>, 3> js;
+                 Joints home) {
   int count = 0;
   for (csp::Time next = co_await csp::now();; next += kMs) {
     co_await csp::sleep_until(next);
-    co_await poll(reference, &ref);
-    co_await poll(feedforward, &ff);
-    for (int i = 0; i < 3; ++i) co_await poll(joints[i], &js[i]);
-    if (!js[0] || !js[1] || !js[2]) continue;
-    const double t = now_s(co_await csp::now());
+    // Every input holds the newest value ("latest" buffers, §4.4): reads do not wait
+    // once a first value has come.
     Joints q, qd;
     for (int i = 0; i < 3; ++i) {
-      q[i] = js[i]->q;
-      qd[i] = js[i]->qd;
+      const JointSample s = co_await joints[i].read();
+      q[i] = s.q;
+      qd[i] = s.qd;
     }
-    const bool active = ref && ref->active;
-    const Joints q_ref = active ? Joints(to_vec(ref->q)) : home;
-    const Joints qd_ref = active ? Joints(to_vec(ref->qd)) : Joints::Zero();
-    const Joints base = ff ? Joints(to_vec(ff->tau)) : model.gravity_torque(q);
+    const Reference ref = co_await reference.read();
+    const Feedforward ff = co_await feedforward.read();
+    const double t = now_s(co_await csp::now());
+    const Joints q_ref = ref.active ? Joints(to_vec(ref.q)) : home;
+    const Joints qd_ref = ref.active ? Joints(to_vec(ref.qd)) : Joints::Zero();
+    const Joints base = to_vec(ff.tau);
     const Joints tau = base + gains.kp.cwiseProduct(q_ref - q) + gains.kd.cwiseProduct(qd_ref - qd);
     co_await csp::compute(csp::flops(40));
     for (int i = 0; i < 3; ++i) co_await torques[i].write({t, tau[i]});
@@ -338,33 +332,23 @@ Process actuator(In<TorqueCommand> command, In<JointSample> sensor, Out<JointSam
                  int joint, double watchdog_ms, JugglerRun* run) {
   const sim::ArmParams& arm = run->scenario.plant.arm;
   const double limit = arm.torque_limit_Nm[joint];
-  std::optional<TorqueCommand> cmd;
-  std::optional<JointSample> s;
-  csp::Time last_command = -1;
   bool tripped = false;
   for (csp::Time next = co_await csp::now();; next += kMs) {
     co_await csp::sleep_until(next);
-    co_await poll(sensor, &s);
-    if (s) co_await state.write(*s);
-    std::optional<TorqueCommand> fresh;
-    co_await poll(command, &fresh);
+    const JointSample s = co_await sensor.read();  // the encoder's newest reading
+    co_await state.write(s);
+    const TorqueCommand cmd = co_await command.read();  // the newest command
     const csp::Time now = co_await csp::now();
-    if (fresh) {
-      cmd = fresh;
-      last_command = now;
+    double tau = std::clamp(cmd.tau, -limit, limit);
+    if (now_s(now) - cmd.t_s > watchdog_ms * 1e-3) tau = 0;  // watchdog: commands have stopped
+    if ((s.q >= arm.joint_max_rad[joint] && tau > 0) || (s.q <= arm.joint_min_rad[joint] && tau < 0)) tau = 0;
+    if (std::abs(s.qd) > arm.velocity_limit_rad_s[joint]) {
+      if (!tripped) ++run->recorder.interlock_trips;
+      tripped = true;
+    } else if (std::abs(s.qd) < 0.8 * arm.velocity_limit_rad_s[joint]) {
+      tripped = false;
     }
-    double tau = cmd ? std::clamp(cmd->tau, -limit, limit) : 0.0;
-    if (last_command < 0 || now - last_command > csp::from_seconds(watchdog_ms * 1e-3)) tau = 0;  // watchdog
-    if (s) {
-      if ((s->q >= arm.joint_max_rad[joint] && tau > 0) || (s->q <= arm.joint_min_rad[joint] && tau < 0)) tau = 0;
-      if (std::abs(s->qd) > arm.velocity_limit_rad_s[joint]) {
-        if (!tripped) ++run->recorder.interlock_trips;
-        tripped = true;
-      } else if (std::abs(s->qd) < 0.8 * arm.velocity_limit_rad_s[joint]) {
-        tripped = false;
-      }
-      if (tripped) tau = 0;
-    }
+    if (tripped) tau = 0;
     co_await csp::compute(csp::ops(80));
     co_await motor.write({now_s(now), tau});
   }
@@ -461,7 +445,8 @@ void register_juggler(topology::Registry& r) {
          [=](Context& c) {
            const sim::PlantParams& pp = run_of(c)->scenario.plant;
            return model_based(c.in<Reference>("reference"), c.in<ArmSample>("arm"), c.out<Feedforward>("feedforward"),
-                              c.number("rate_hz", 400, 1, 10000), sim::ArmDynamics(pp.arm, sim::Vec3(0, 0, -pp.gravity.magnitude_m_s2)));
+                              c.number("rate_hz", 400, 1, 10000), sim::ArmDynamics(pp.arm, sim::Vec3(0, 0, -pp.gravity.magnitude_m_s2)),
+                              run_of(c)->scenario.home_q);
          }});
   r.add({"feedback", "the feedback part of (22) at 1 kHz",
          {{"reference", true, ref}, {"feedforward", true, ffw}, {"joint0", true, joint}, {"joint1", true, joint},
@@ -474,7 +459,7 @@ void register_juggler(topology::Registry& r) {
            return feedback(c.in<Reference>("reference"), c.in<Feedforward>("feedforward"),
                            {c.in<JointSample>("joint0"), c.in<JointSample>("joint1"), c.in<JointSample>("joint2")},
                            {c.out<TorqueCommand>("torque0"), c.out<TorqueCommand>("torque1"), c.out<TorqueCommand>("torque2")},
-                           c.out<ArmSample>("arm"), c.out<ControlLog>("log"), g, sc.home_q, model);
+                           c.out<ArmSample>("arm"), c.out<ControlLog>("log"), g, sc.home_q);
          }});
   r.add({"actuator", "one joint's actuator node with its safety interlocks (§4.5)",
          {{"command", true, torque}, {"sensor", true, joint}, {"state", false, joint}, {"motor", false, torque}},

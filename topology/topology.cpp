@@ -245,13 +245,15 @@ Topology parse(const std::string& source, const std::string& file, const Registr
     const std::string buffer = text(*c, "buffer", file, "channel", "none");
     if (buffer == "overwrite") {
       s.buffer = ChannelSpec::Buffer::overwrite;
+    } else if (buffer == "latest") {
+      s.buffer = ChannelSpec::Buffer::latest;
     } else if (buffer.rfind("fifo:", 0) == 0) {
       s.buffer = ChannelSpec::Buffer::fifo;
       s.capacity = static_cast<std::size_t>(std::max(0l, std::strtol(buffer.c_str() + 5, nullptr, 10)));
       if (s.capacity < 1) throw Error(where(file, c->get("buffer")->source()), fmt::format("channel buffer \"{}\": a FIFO needs a size >= 1, like \"fifo:4\"", buffer));
     } else if (buffer != "none") {
       throw Error(where(file, c->get("buffer")->source()),
-                  fmt::format("channel buffer \"{}\" is not known; valid: none, overwrite, fifo:N", buffer));
+                  fmt::format("channel buffer \"{}\" is not known; valid: none, overwrite, latest, fifo:N", buffer));
     }
     const std::string via = text(*c, "via", file, "channel", "link");
     if (via != "link" && via != "bus") {
@@ -410,7 +412,9 @@ Network::Network(csp::Kernel& k, const Topology& t, const Registry& r, void* use
     if (c.buffer != ChannelSpec::Buffer::none) {
       channels_.push_back(m.make_channel(name + " (buffered)", nullptr));
       csp::ChannelCore* out = channels_.back().get();
-      csp::Process b = c.buffer == ChannelSpec::Buffer::overwrite ? m.overwrite(last, out) : m.fifo(last, out, c.capacity);
+      csp::Process b = c.buffer == ChannelSpec::Buffer::overwrite ? m.overwrite(last, out)
+                       : c.buffer == ChannelSpec::Buffer::latest  ? m.latest(last, out)
+                                                                  : m.fifo(last, out, c.capacity);
       k.spawn(k.processor(to.processor), std::move(b).at(csp::Priority::high), fmt::format("buffer {}", name));
       ++processes_;
       last = out;

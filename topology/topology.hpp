@@ -46,6 +46,7 @@ struct MessageType {
   std::function<csp::Process(csp::ChannelCore* in, csp::ChannelCore* out)> forward;
   std::function<csp::Process(csp::ChannelCore* in, csp::ChannelCore* out, std::size_t n)> fifo;
   std::function<csp::Process(csp::ChannelCore* in, csp::ChannelCore* out)> overwrite;
+  std::function<csp::Process(csp::ChannelCore* in, csp::ChannelCore* out)> latest;
 
   template <class T>
   static MessageType of(std::string name);
@@ -107,7 +108,7 @@ struct ProcessSpec {
 };
 struct ChannelSpec {
   std::string from_process, from_port, to_process, to_port;
-  enum class Buffer { none, overwrite, fifo } buffer = Buffer::none;
+  enum class Buffer { none, overwrite, latest, fifo } buffer = Buffer::none;
   std::size_t capacity = 0;
   bool bus = false;  // via = "bus": a hardware path (a camera's pixel bus, a motor's interface), no link
   Where where;
@@ -202,6 +203,9 @@ MessageType MessageType::of(std::string name) {
   m.forward = [=](csp::ChannelCore* i, csp::ChannelCore* o) { return detail::forward<T>(in(i), out(o)); };
   m.fifo = [=](csp::ChannelCore* i, csp::ChannelCore* o, std::size_t n) { return csp::fifo_buffer<T>(in(i), out(o), n); };
   m.overwrite = [=](csp::ChannelCore* i, csp::ChannelCore* o) { return csp::overwriting_buffer<T>(in(i), out(o)); };
+  m.latest = [=](csp::ChannelCore* i, csp::ChannelCore* o) {
+    return csp::overwriting_buffer<T>(in(i), out(o), csp::AfterTaken::repeat);
+  };
   return m;
 }
 

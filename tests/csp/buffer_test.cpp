@@ -81,3 +81,30 @@ TEST_CASE("an overwriting buffer never holds its writer up and offers the newest
     }
   }
 }
+
+TEST_CASE("a reader that polls an overwriting buffer sees each new value") {
+  test::Net n;
+  csp::Channel<int> in("in"), out("out");
+  std::vector<int> seen;
+  auto writer = [&]() -> Process {
+    for (int i = 0; i < 5; ++i) {
+      co_await csp::sleep_until(1'000 * i);
+      co_await in.out().write(i);
+    }
+  };
+  auto poller = [&]() -> Process {
+    std::optional<int> latest;
+    for (int i = 0; i < 5; ++i) {
+      co_await csp::sleep_until(1'000 * i + 500);
+      co_await csp::pri_alt(csp::on(out.in(), [&](int v) { latest = v; }), csp::skip());
+      seen.push_back(latest.value_or(-1));
+    }
+    out.in().poison();
+    in.in().poison();
+  };
+  n.k.spawn(n.p, writer());
+  n.k.spawn(n.q, csp::overwriting_buffer(in.in(), out.out()), "latest");
+  n.k.spawn(n.p, poller());
+  n.k.run();
+  CHECK(seen == std::vector<int>{0, 1, 2, 3, 4});
+}
