@@ -48,6 +48,7 @@ namespace {
 template <class S>
 struct JointImage {
   S phi, theta, s;
+  S radial;  // the ball's signed distance from the base axis in the arm's plane (x' < 0)
 };
 template <class S>
 std::optional<JointImage<S>> joint_image(const sim::ArmGeometry& g, S bx, S by, S bz) {
@@ -63,7 +64,10 @@ std::optional<JointImage<S>> joint_image(const sim::ArmGeometry& g, S bx, S by, 
   JointImage<S> out;
   out.s = sqrt(r2 - S::constant(a * a));
   out.phi = atan2(by, bx) - atan2(S::constant(lateral), x_local);
-  out.theta = atan2(out.s, S::constant(a)) - atan2(bz, x_local);
+  // atan2(bz, x') with x' < 0, written so that it stays continuous as bz changes sign
+  // (the ball passing the paddle's level): π - atan2(bz, -x').
+  out.theta = atan2(out.s, S::constant(a)) + atan2(bz, -x_local) - S::constant(sim::kPi);
+  out.radial = x_local;
   return out;
 }
 
@@ -77,7 +81,7 @@ std::optional<MirrorSetpoint> mirror_setpoint(const sim::ArmGeometry& geo, const
   const auto img = joint_image<Jet>(geo, Jet::constant(t.x()), Jet::constant(t.y()),
                                     Jet::constant(t.z() - p.ball_radius_m));
   if (!img) return std::nullopt;
-  return MirrorSetpoint{p.gamma * t.z(), std::sin(img->theta.v) * img->s.v, img->phi.v};
+  return MirrorSetpoint{p.gamma * t.z(), img->radial.v, img->phi.v};
 }
 
 std::optional<Reference> mirror_law(const sim::ArmGeometry& geo, const MirrorParams& p, const BallEstimate& ball) {
@@ -92,7 +96,10 @@ std::optional<Reference> mirror_law(const sim::ArmGeometry& geo, const MirrorPar
   const auto img = joint_image<Jet>(geo, bx, by, bz - Jet::constant(p.ball_radius_m));
   if (!img) return std::nullopt;
   const Jet eta = p.gamma * bz + 0.5 * (vz * vz);          // (20): vertical energy
-  const Jet rho = sin(img->theta) * img->s;                // (20): radial distance
+  // (20) defines ρ_b = sin(θ_b) s_b, which is the ball's (negated) radial distance when
+  // dg = 0; with the paddle offset dg it also changes with the ball's height, and that
+  // tilts the paddle during every fall. We use the radial distance itself, -x'.
+  const Jet rho = img->radial;
   const Jet rho_dot{rho.d, rho.dd, 0};                     // (its third derivative is dropped)
   Jet phi = img->phi;
   phi.v = unwrap(phi.v, set->phi_bar);

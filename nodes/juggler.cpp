@@ -434,7 +434,7 @@ void register_juggler(topology::Registry& r) {
          [=](Context& c) {
            const sim::PlantParams& pp = run_of(c)->scenario.plant;
            const double alpha = pp.ball.restitution;
-           MirrorParams m{c.number("kappa0", (1 - alpha) / (1 + alpha), -2, 2), c.number("kappa1", -0.02, -1, 1),
+           MirrorParams m{c.number("kappa0", (1 - alpha) / (1 + alpha), -2, 2), c.number("kappa1", -0.04, -1, 1),
                           c.number("kappa00", -0.1, -5, 5), c.number("kappa01", -0.07, -5, 5), c.number("kappa10", 0.05, -5, 5),
                           c.number("kappa11", 0.035, -5, 5), pp.target_apex_m, pp.ball.radius_m, pp.gravity.magnitude_m_s2};
            return mirror(c.in<BallEstimate>("state"), c.out<Reference>("reference_fb"), c.out<Reference>("reference_ff"), m,
