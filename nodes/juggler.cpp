@@ -138,15 +138,19 @@ Process pixel_processor(In<FieldScene> field, In<ImageCentroid> hint_in, Out<Ima
   std::optional<ImageCentroid> last;
   for (;;) {
     std::optional<FieldScene> scene;
-    co_await csp::pri_alt(csp::on(hint_in, [&](ImageCentroid h) { last = h; }),
+    co_await csp::pri_alt(csp::on(hint_in, [&](ImageCentroid h) {
+                            if (!last || h.field > last->field) last = h;
+                          }),
                           csp::on(field, [&](FieldScene f) { scene = f; }));
     if (!scene) continue;
     ImageCentroid out{camera, scene->field, scene->exposure_s};
-    const bool tracking = last && last->found && last->field + 1 == scene->field;
+    // The newest sighting, this board's own or its neighbour's, if it is recent.
+    const double ahead = last ? static_cast<double>(scene->field) - static_cast<double>(last->field) : 99;
+    const bool tracking = last && last->found && ahead >= 1 && ahead <= 3;
     std::optional<sim::Centroid> c;
     if (tracking) {
-      // A window centred where the ball should be now, from the last two fields.
-      const double u = last->u + last->du, v = last->v + last->dv;
+      // A window centred where the ball should be now, from its image motion per field.
+      const double u = last->u + ahead * last->du, v = last->v + ahead * last->dv;
       const cv::Rect window(static_cast<int>(std::lround(u)) - kWindowW / 2, static_cast<int>(std::lround(v)) - kWindowH / 2,
                             kWindowW, kWindowH);
       const cv::Rect clipped = window & cv::Rect(0, 0, cam.params().width_px, cam.params().height_px);
@@ -168,11 +172,11 @@ Process pixel_processor(In<FieldScene> field, In<ImageCentroid> hint_in, Out<Ima
       out.u = c->px.x();
       out.v = c->px.y();
       if (tracking) {
-        out.du = out.u - last->u;
-        out.dv = out.v - last->v;
+        out.du = (out.u - last->u) / ahead;
+        out.dv = (out.v - last->v) / ahead;
       }
     }
-    last = out;
+    if (!last || out.field > last->field) last = out;
     co_await hint_out.write(out);
     co_await centroid.write(out);
   }

@@ -6,6 +6,10 @@
 #include <algorithm>
 #include <array>
 #include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <tuple>
 #include <random>
 #include <string>
 #include <cmath>
@@ -25,19 +29,6 @@ Camera::Camera(const CameraParams& p) : p_(p) {
   // OpenCV would hand these small images to its thread pool, which costs more than the
   // work and would put threads under a deterministic simulation: keep it on this thread.
   cv::setNumThreads(0);
-  // Sensor noise: one Gaussian image of twice the field's size, drawn once per camera;
-  // each field reads it at an offset given by its seed. A pixel's noise thus depends
-  // only on (seed, pixel), so a window has exactly the pixels of the whole field, and
-  // adding it costs a vectorised add rather than a random draw per pixel.
-  if (p.pixel_noise > 0) {
-    noise_.create(2 * p.height_px, 2 * p.width_px, CV_16SC1);
-    std::mt19937_64 rng(mix(std::hash<std::string>{}(p.name)));
-    std::normal_distribution<double> n(0.0, p.pixel_noise);
-    for (int y = 0; y < noise_.rows; ++y) {
-      auto* row = noise_.ptr<std::int16_t>(y);
-      for (int x = 0; x < noise_.cols; ++x) row[x] = static_cast<std::int16_t>(std::lround(n(rng)));
-    }
-  }
   const Vec3 z = (p.look_at_m - p.position_m).normalized();
   const Vec3 x = z.cross(p.up).normalized();
   const Vec3 y = z.cross(x);
@@ -64,6 +55,32 @@ bool Camera::in_field(const Pixel& px, double margin) const {
          px.y() <= p_.height_px - 1 - margin;
 }
 
+// Sensor noise: one Gaussian image of twice the field's size per camera, drawn once
+// (on first use, and shared by every Camera made from the same parameters); each field
+// reads it at an offset given by its seed. A pixel's noise thus depends only on (seed,
+// pixel), so a window has exactly the pixels of the whole field, and adding it costs a
+// vectorised add rather than a random draw per pixel.
+std::shared_ptr<const cv::Mat> Camera::noise() const {
+  if (p_.pixel_noise <= 0) return nullptr;
+  if (noise_) return noise_;
+  static std::mutex mutex;
+  static std::map<std::tuple<std::string, double, int, int>, std::shared_ptr<const cv::Mat>> cache;
+  std::lock_guard lock(mutex);
+  auto& slot = cache[{p_.name, p_.pixel_noise, p_.width_px, p_.height_px}];
+  if (!slot) {
+    auto m = std::make_shared<cv::Mat>(2 * p_.height_px, 2 * p_.width_px, CV_16SC1);
+    std::mt19937_64 rng(mix(std::hash<std::string>{}(p_.name)));
+    std::normal_distribution<float> n(0.0f, static_cast<float>(p_.pixel_noise));
+    for (int y = 0; y < m->rows; ++y) {
+      auto* row = m->ptr<std::int16_t>(y);
+      for (int x = 0; x < m->cols; ++x) row[x] = static_cast<std::int16_t>(std::lround(n(rng)));
+    }
+    slot = m;
+  }
+  noise_ = slot;
+  return noise_;
+}
+
 void Camera::draw(cv::Mat& img, const Vec3& ball, double radius, std::uint64_t seed, cv::Point offset) const {
   const Vec3 c = r_.transpose() * (ball - p_.position_m);
   if (c.z() > 1e-9) {
@@ -79,13 +96,14 @@ void Camera::draw(cv::Mat& img, const Vec3& ball, double radius, std::uint64_t s
                   360, cv::Scalar(p_.ball_grey), cv::FILLED, cv::LINE_AA, kShift);
     }
   }
-  if (noise_.empty()) return;
+  const auto noise_image = noise();
+  if (!noise_image) return;
   const std::uint64_t h = mix(seed);
   const int dx = static_cast<int>(h % static_cast<std::uint64_t>(p_.width_px)) + offset.x;
   const int dy = static_cast<int>((h >> 32) % static_cast<std::uint64_t>(p_.height_px)) + offset.y;
   for (int y = 0; y < img.rows; ++y) {
     auto* row = img.ptr<std::uint8_t>(y);
-    const std::int16_t* noise = noise_.ptr<std::int16_t>(y + dy) + dx;
+    const std::int16_t* noise = noise_image->ptr<std::int16_t>(y + dy) + dx;
     for (int x = 0; x < img.cols; ++x) {
       row[x] = static_cast<std::uint8_t>(std::clamp(row[x] + noise[x], 0, 255));
     }

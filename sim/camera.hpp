@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 
 #include <opencv2/core.hpp>
@@ -46,7 +47,8 @@ class Camera {
   CameraParams p_;
   Mat3 r_;
   double cx_, cy_;
-  cv::Mat noise_;  // CV_16S, 2 height x 2 width, σ = pixel_noise
+  std::shared_ptr<const cv::Mat> noise() const;
+  mutable std::shared_ptr<const cv::Mat> noise_;  // CV_16S, 2 height x 2 width, σ = pixel_noise
 };
 
 /// A first-moment centroid of the pixels above a threshold.
