@@ -124,7 +124,9 @@ Process plant_process(std::vector<Out<FieldScene>> fields, std::vector<Out<Joint
 
 // ---- vision: the pixel processors (20, 21, 30, 31) -------------------------------------
 
-constexpr int kWindowW = 60, kWindowH = 30;  // 1800 pixels: under the paper's 3000
+// 2880 pixels, under the paper's 3000; tall, because a field's lines are coarse and the
+// ball's image reverses its vertical motion (±13 pixels per field) at every impact.
+constexpr int kWindowW = 48, kWindowH = 60;
 
 /// One CYCLOPS memory board and its T800: finds the ball in every other field (§4.1).
 ///   in  field   : FieldScene, the fields this board's memory receives
@@ -286,7 +288,10 @@ Process model_based(In<Reference> reference, In<ArmSample> arm, Out<Feedforward>
     const ArmSample a = co_await arm.read();
     const Joints q = to_vec(a.q), qd = to_vec(a.qd);
     const Joints qdd = ref.active ? Joints(to_vec(ref.qdd)) : Joints::Zero();
-    const Joints tau = model.mass_matrix(q) * qdd + model.coriolis(q, qd) * qd + model.gravity_torque(q);
+    sim::Mat3 m;
+    Joints bias;  // C(q, q̇) q̇ + G(q)
+    model.terms(q, qd, m, bias);
+    const Joints tau = m * qdd + bias;
     co_await csp::compute(csp::flops(500));
     co_await feedforward.write({now_s(co_await csp::now()), to_array(tau)});
   }
