@@ -125,8 +125,8 @@ cv::Mat Camera::render_window(const Vec3& ball, double radius, std::uint64_t noi
 
 std::optional<Centroid> windowed_centroid(const cv::Mat& window, cv::Point origin, double threshold) {
   cv::Mat binary;
-  cv::threshold(window, binary, threshold, 1, cv::THRESH_BINARY);
-  const cv::Moments m = cv::moments(binary, true);
+  cv::threshold(window, binary, threshold, 1, cv::THRESH_BINARY);  // 0 or 1
+  const cv::Moments m = cv::moments(binary, false);  // the moments of a 0/1 image are its area's
   if (m.m00 <= 0) return std::nullopt;
   return Centroid{Pixel(origin.x + m.m10 / m.m00, origin.y + m.m01 / m.m00), m.m00};
 }

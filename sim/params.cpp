@@ -48,7 +48,7 @@ PlantParams default_params() {
   p.cameras.push_back(cam);
   p.field_rate_hz = 60;
   p.floor_z_m = -0.30;
-  p.max_step_s = 0.0005;
+  p.max_step_s = 0.001;
   p.target_apex_m = Vec3(0.5, 0.0, p.arm.dg_m + p.ball.radius_m + 0.60);
   p.seed = 1;
   return p;
