@@ -89,9 +89,9 @@ std::optional<Reference> mirror_law(const sim::ArmGeometry& geo, const MirrorPar
   if (!set) return std::nullopt;
   // The flight field F: ḃ = v, v̇ = ã (the controller's gravity: -γ along the base axis).
   const Vec3 a(0, 0, -p.gamma);
-  const Jet bx{ball.p[0], ball.v[0], a.x()}, by{ball.p[1], ball.v[1], a.y()};
-  const Jet bz{ball.p[2], ball.v[2], a.z()};
-  const Jet vz{ball.v[2], a.z(), 0};
+  const Jet bx{ball.p[0], ball.v[0], a.x(), 0}, by{ball.p[1], ball.v[1], a.y(), 0};
+  const Jet bz{ball.p[2], ball.v[2], a.z(), 0};
+  const Jet vz = bz.rate();
   // The paddle meets the ball one radius below its centre.
   const auto img = joint_image<Jet>(geo, bx, by, bz - Jet::constant(p.ball_radius_m));
   if (!img) return std::nullopt;
@@ -100,10 +100,10 @@ std::optional<Reference> mirror_law(const sim::ArmGeometry& geo, const MirrorPar
   // dg = 0; with the paddle offset dg it also changes with the ball's height, and that
   // tilts the paddle during every fall. We use the radial distance itself, -x'.
   const Jet rho = img->radial;
-  const Jet rho_dot{rho.d, rho.dd, 0};                     // (its third derivative is dropped)
+  const Jet rho_dot = rho.rate();
   Jet phi = img->phi;
   phi.v = unwrap(phi.v, set->phi_bar);
-  const Jet phi_dot{phi.d, phi.dd, 0};
+  const Jet phi_dot = phi.rate();
   const double half_pi = sim::kPi / 2;
   // (21), items (i)-(iv).
   const Jet q1 = phi;                                                             // (i)

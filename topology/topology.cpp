@@ -196,6 +196,7 @@ Topology parse(const std::string& source, const std::string& file, const Registr
       if (!params->is_table()) throw Error(where(file, params->source()), fmt::format("process '{}': params must be a table", s.name));
       s.params = *params->as_table();
       s.params_where = where(file, params->source());
+      for (const auto& [key, value] : *params->as_table()) s.param_where[std::string(key.str())] = where(file, value.source());
     } else {
       s.params_where = s.where;
     }
@@ -312,10 +313,15 @@ csp::ChannelCore* Context::channel(const std::string& port, bool input) const {
   return it->second;
 }
 
+Where Context::param_place(const std::string& key) const {
+  auto it = spec_->param_where.find(key);
+  return it == spec_->param_where.end() ? spec_->params_where : it->second;
+}
+
 double Context::number(const std::string& key, double fallback, double lo, double hi) const {
   const toml::node* n = spec_->params.get(key);
   if (!n) return fallback;
-  const Where w{spec_->where.file, static_cast<int>(n->source().begin.line), static_cast<int>(n->source().begin.column)};
+  const Where w = param_place(key);
   const auto v = n->value<double>();
   if (!v) throw Error(w, fmt::format("process '{}' parameter '{}' must be a number", spec_->name, key));
   if (*v < lo || *v > hi) {
@@ -332,10 +338,7 @@ bool Context::flag(const std::string& key, bool fallback) const {
   const toml::node* n = spec_->params.get(key);
   if (!n) return fallback;
   const auto v = n->value<bool>();
-  if (!v) {
-    throw Error({spec_->where.file, static_cast<int>(n->source().begin.line), static_cast<int>(n->source().begin.column)},
-                fmt::format("process '{}' parameter '{}' must be true or false", spec_->name, key));
-  }
+  if (!v) throw Error(param_place(key), fmt::format("process '{}' parameter '{}' must be true or false", spec_->name, key));
   return *v;
 }
 

@@ -105,6 +105,7 @@ struct ProcessSpec {
   csp::Priority priority = csp::Priority::low;
   toml::table params;
   Where where, params_where;
+  std::map<std::string, Where> param_where;  // each parameter's place (copies of tables lose it)
 };
 struct ChannelSpec {
   std::string from_process, from_port, to_process, to_port;
@@ -158,6 +159,7 @@ class Context {
  private:
   friend class Network;
   csp::ChannelCore* channel(const std::string& port, bool input) const;
+  Where param_place(const std::string& key) const;
   const ProcessSpec* spec_ = nullptr;
   std::map<std::string, csp::ChannelCore*> ports_;
   void* user_ = nullptr;

@@ -1,0 +1,46 @@
+#include "nodes/juggler.hpp"
+
+#include <doctest/doctest.h>
+
+#include "topology/topology.hpp"
+
+namespace {
+struct Juggle {
+  topology::Registry registry;
+  topology::Topology topo;
+  std::unique_ptr<nodes::JugglerRun> run = std::make_unique<nodes::JugglerRun>();
+  csp::Kernel k{1};
+  std::unique_ptr<topology::Network> net;
+  explicit Juggle(std::uint64_t seed = 1) {
+    nodes::register_juggler(registry);
+    topo = topology::load(PATCHPANEL_SOURCE_DIR "/topology/yale_juggler.toml", registry);
+    run->scenario = nodes::scenario_from(topo, seed);
+    net = std::make_unique<topology::Network>(k, topo, registry, run.get());
+  }
+};
+}  // namespace
+
+TEST_CASE("the Figure 4 network loads: every T800 within its four links") {
+  Juggle j;
+  CHECK(j.topo.processors.size() == 13);
+  for (const auto& p : j.k.processors()) {
+    int used = 0;
+    for (int i = 0; i < p->kind().max_links; ++i) used += p->link(i) != nullptr;
+    CHECK(used <= 4);
+  }
+}
+
+TEST_CASE("a short closed-loop run keeps juggling near its target apex") {
+  Juggle j;
+  j.k.run_until(csp::from_seconds(20));
+  const nodes::Recorder& r = j.run->recorder;
+  MESSAGE("impacts: ", r.impacts.size(), ", drops: ", r.drops);
+  CHECK(r.drops == 0);
+  CHECK(r.impacts.size() >= 25);  // a 0.6 m juggle bounces every 0.7 s
+  double worst = 0;
+  for (const auto& a : r.apexes) {
+    if (a.impact >= 5) worst = std::max(worst, std::abs(a.p.z() - j.run->scenario.plant.target_apex_m.z()));
+  }
+  CHECK(worst < 0.05);
+  CHECK(r.estimates > 1000);  // the vision pipeline delivered ~60 estimates a second
+}
