@@ -498,7 +498,7 @@ void Kernel::post(std::function<void()> fn) {
   {
     std::lock_guard lock(post_mutex_);
     posted_.push_back(std::move(fn));
-    has_posts_ = true;
+    has_posts_.store(true, std::memory_order_release);
   }
   clock_->wake();
 }
@@ -508,7 +508,7 @@ void Kernel::drain_posts() {
   {
     std::lock_guard lock(post_mutex_);
     work.swap(posted_);
-    has_posts_ = false;
+    has_posts_.store(false, std::memory_order_relaxed);
   }
   for (auto& fn : work) fn();
 }
@@ -537,16 +537,9 @@ Kernel::Stop Kernel::run_until(Time limit) {
     }
     // pass 2 - CPUs that came free: next compute, or the processes parked for them.
     if (settle()) continue;
-    {
-      bool posts = false;
-      {
-        std::lock_guard lock(post_mutex_);
-        posts = has_posts_;
-      }
-      if (posts) {
-        drain_posts();
-        continue;
-      }
+    if (has_posts_.load(std::memory_order_acquire)) {
+      drain_posts();
+      continue;
     }
     if (live_count_ == 0) return Stop::completed;
     // then - wait for the next event and fire everything due.

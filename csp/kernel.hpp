@@ -9,6 +9,7 @@
 // Time only moves in the last step, so the same program and seed give the same trace.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -265,7 +266,7 @@ class Kernel {
   std::unique_ptr<Trace> trace_;
   std::mutex post_mutex_;
   std::vector<std::function<void()>> posted_;
-  bool has_posts_ = false;  // guarded by post_mutex_; read racily as a hint
+  std::atomic<bool> has_posts_{false};  // set under post_mutex_; read without it as a hint
   std::vector<std::unique_ptr<Link>> links_;
 
 };

@@ -444,8 +444,8 @@ void register_juggler(topology::Registry& r) {
            const sim::PlantParams& pp = run_of(c)->scenario.plant;
            const double alpha = pp.ball.restitution;
            MirrorParams m{c.number("kappa0", (1 - alpha) / (1 + alpha), -2, 2), c.number("kappa1", -0.04, -1, 1),
-                          c.number("kappa00", -0.1, -5, 5), c.number("kappa01", -0.07, -5, 5), c.number("kappa10", 0.05, -5, 5),
-                          c.number("kappa11", 0.035, -5, 5), pp.target_apex_m, pp.ball.radius_m, pp.gravity.magnitude_m_s2};
+                          c.number("kappa00", -0.18, -5, 5), c.number("kappa01", -0.17, -5, 5), c.number("kappa10", 0.09, -5, 5),
+                          c.number("kappa11", 0.085, -5, 5), pp.target_apex_m, pp.ball.radius_m, pp.gravity.magnitude_m_s2};
            return mirror(c.in<BallEstimate>("state"), c.out<Reference>("reference_fb"), c.out<Reference>("reference_ff"), m,
                          {pp.arm.d2_m, pp.arm.dg_m});
          }});
