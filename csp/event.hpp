@@ -42,7 +42,7 @@ class EventHeap {
   Event* pop();
   bool empty() const { return heap_.empty(); }
   std::size_t size() const { return heap_.size(); }
-  /// Forgets every event without firing it (the kernel is shutting down).
+  /// Forgets every event without firing or touching it (the kernel is shutting down).
   void clear();
 
  private:

@@ -76,7 +76,8 @@ Event* EventHeap::pop() {
 }
 
 void EventHeap::clear() {
-  for (Event* e : heap_) e->index_ = Event::kNotScheduled;
+  // The events may already be gone (a topology's channels own theirs and can be
+  // destroyed before the kernel): forget them without touching them.
   heap_.clear();
 }
 

@@ -23,20 +23,23 @@ namespace {
 struct ApexStats {
   std::size_t n = 0;
   double height_rms = 0, horizontal_rms = 0;
+  double height_mean = 0;  // the bias: mean apex height minus the target's
 };
 
 ApexStats apex_stats(const nodes::Recorder& r, const sim::Vec3& target) {
   ApexStats s;
-  double h2 = 0, x2 = 0;
+  double h2 = 0, x2 = 0, h = 0;
   for (const auto& a : r.apexes) {
     if (!a.in_run_after_20) continue;
     ++s.n;
+    h += a.p.z() - target.z();
     h2 += std::pow(a.p.z() - target.z(), 2);
     x2 += std::pow(a.p.x() - target.x(), 2) + std::pow(a.p.y() - target.y(), 2);
   }
   if (s.n) {
     s.height_rms = std::sqrt(h2 / static_cast<double>(s.n));
     s.horizontal_rms = std::sqrt(x2 / static_cast<double>(s.n));
+    s.height_mean = h / static_cast<double>(s.n);
   }
   return s;
 }
@@ -145,6 +148,7 @@ int run(const RunOptions& o) {
   j["longest_run_impacts"] = r.longest_run_impacts;
   j["apex_height_error_rms_m"] = s.height_rms;
   j["apex_horizontal_error_rms_m"] = s.horizontal_rms;
+  j["apex_height_error_mean_m"] = s.height_mean;
   j["apexes_counted"] = s.n;
   j["target_apex_m"] = {target.x(), target.y(), target.z()};
   j["predictor"] = !o.predictor_off;
