@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <random>
 #include <stdexcept>
 
 #include "nodes/juggler.hpp"
@@ -103,6 +104,7 @@ int run(const RunOptions& o) {
   }
   auto run = std::make_unique<nodes::JugglerRun>();
   run->scenario = nodes::scenario_from(topo, o.seed);
+  for (const auto& i : o.impulses) run->scenario.perturbations.push_back({i[0], sim::Vec3(i[1], i[2], i[3])});
   std::ofstream log;
   if (!o.log_path.empty()) {
     log.open(o.log_path);
@@ -175,6 +177,47 @@ int run(const RunOptions& o) {
   if (!o.figure_path.empty()) fmt::print("figure:  {}\n", o.figure_path);
   if (!o.log_path.empty()) fmt::print("log:     {}\n", o.log_path);
   if (!o.trace_path.empty()) fmt::print("trace:   {}\n", o.trace_path);
+  return 0;
+}
+
+int trials(const TrialOptions& o) {
+  topology::Registry registry;
+  nodes::register_juggler(registry);
+  const topology::Topology topo = topology::load(o.topology, registry);
+  std::mt19937_64 rng(o.seed);
+  std::uniform_real_distribution<double> u(-1, 1), z(o.z_min_m, o.z_max_m);
+  int steady = 0;
+  const auto start = std::chrono::steady_clock::now();
+  for (int i = 0; i < o.trials; ++i) {
+    auto run = std::make_unique<nodes::JugglerRun>();
+    run->scenario = nodes::scenario_from(topo, o.seed * 1000 + static_cast<std::uint64_t>(i));
+    const sim::Vec3 target = run->scenario.plant.target_apex_m;
+    run->scenario.ball_start_m = sim::Vec3(target.x() + o.box_xy_m * u(rng), target.y() + o.box_xy_m * u(rng), z(rng));
+    run->scenario.ball_velocity_m_s = sim::Vec3(o.v_xy_m_s * u(rng), o.v_xy_m_s * u(rng), o.v_z_m_s * u(rng));
+    run->scenario.reserve_after_s = 1e9;  // one ball per trial
+    csp::Kernel k(o.seed * 1000 + static_cast<std::uint64_t>(i));
+    topology::Network net(k, topo, registry, run.get());
+    k.run_until(csp::from_seconds(o.duration_s));
+    // Steady juggling within 20 impacts: no drop, and the apexes after impacts 20-24
+    // within 5 cm of the target's height and 10 cm of it horizontally.
+    const auto& r = run->recorder;
+    int good = 0;
+    for (const auto& a : r.apexes) {
+      if (a.impact >= 19 && a.impact < 24 && std::abs(a.p.z() - target.z()) < 0.05 &&
+          std::hypot(a.p.x() - target.x(), a.p.y() - target.y()) < 0.10) {
+        ++good;
+      }
+    }
+    const bool ok = r.drops == 0 && good == 5;
+    steady += ok;
+    const sim::Vec3& b = run->scenario.ball_start_m;
+    const sim::Vec3& v = run->scenario.ball_velocity_m_s;
+    fmt::print("trial {:3}: start ({:.3f}, {:.3f}, {:.3f}) m, ({:+.2f}, {:+.2f}, {:+.2f}) m/s: {} impacts, {} drops: {}\n", i,
+               b.x(), b.y(), b.z(), v.x(), v.y(), v.z(), r.impacts.size(), r.drops, ok ? "steady" : "NOT steady");
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  fmt::print("{} of {} trials ({:.0f} %) reached steady juggling within 20 impacts ({:.1f} s wall)\n", steady, o.trials,
+             100.0 * steady / std::max(1, o.trials), wall);
   return 0;
 }
 

@@ -2,7 +2,9 @@
 #pragma once
 
 #include <cstdint>
+#include <array>
 #include <string>
+#include <vector>
 
 namespace tools {
 
@@ -17,7 +19,23 @@ struct RunOptions {
   std::string figure_path;
   bool progress = true;
   bool predictor_off = false;
+  std::vector<std::array<double, 4>> impulses;  // t_s, dv x, y, z
 };
+
+/// `patchpanel trials`: many short runs from random initial ball states.
+struct TrialOptions {
+  std::string topology;
+  int trials = 50;
+  std::uint64_t seed = 1;
+  double duration_s = 25;
+  double box_xy_m = 0.1;        // start within ± this of the target, horizontally
+  double z_min_m = 0.4, z_max_m = 0.9;
+  double v_xy_m_s = 0.3;        // initial horizontal velocity within ± this
+  double v_z_m_s = 1.0;         // initial vertical velocity within ± this
+};
+
+/// Runs the trials; returns the process exit status.
+int trials(const TrialOptions& o);
 
 /// Runs the juggler's network; returns the process exit status.
 int run(const RunOptions& o);

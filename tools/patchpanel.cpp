@@ -34,8 +34,22 @@ int main(int argc, char** argv) {
   run->add_option("--summary-json", ro.summary_path, "write the run's statistics as JSON");
   run->add_option("--figure", ro.figure_path, "write the paper's Figure 2 (trajectory projections) as PNG");
   run->add_flag("--no-predictor", ro.predictor_off, "switch the predictor off (the observer's estimate is used as if current)");
+  std::vector<std::string> impulses;
+  run->add_option("--impulse", impulses, "push the ball at a time: T,DVX,DVY,DVZ (s, m/s); repeatable");
   bool quiet = false;
   run->add_flag("--quiet", quiet, "no progress line");
+
+  tools::TrialOptions to;
+  auto* trials = app.add_subcommand("trials", "juggle from random initial ball states and count those that settle");
+  trials->add_option("topology", to.topology, "topology file")->required()->check(CLI::ExistingFile);
+  trials->add_option("--trials", to.trials, "how many")->check(CLI::Range(1, 100000));
+  trials->add_option("--seed", to.seed, "seed of the draws and of each trial's noise");
+  trials->add_option("--duration", to.duration_s, "seconds of simulated time per trial")->check(CLI::Range(1.0, 1e5));
+  trials->add_option("--box-xy", to.box_xy_m, "start within ± this many m of the target, horizontally")->check(CLI::Range(0.0, 0.3));
+  trials->add_option("--z-min", to.z_min_m, "lowest start height, m")->check(CLI::Range(0.1, 2.0));
+  trials->add_option("--z-max", to.z_max_m, "highest start height, m")->check(CLI::Range(0.1, 2.0));
+  trials->add_option("--v-xy", to.v_xy_m_s, "initial horizontal speed within ± this, m/s")->check(CLI::Range(0.0, 2.0));
+  trials->add_option("--v-z", to.v_z_m_s, "initial vertical speed within ± this, m/s")->check(CLI::Range(0.0, 5.0));
 
   std::string topo_path, dot_path;
   auto* topo = app.add_subcommand("topo", "validate a topology file and print its summary");
@@ -52,7 +66,22 @@ int main(int argc, char** argv) {
   try {
     if (*run) {
       ro.progress = !quiet;
+      for (const std::string& s : impulses) {
+        std::array<double, 4> v{};
+        if (std::sscanf(s.c_str(), "%lf,%lf,%lf,%lf", &v[0], &v[1], &v[2], &v[3]) != 4) {
+          fmt::print(stderr, "patchpanel: --impulse {}: expected T,DVX,DVY,DVZ like 10.3,0.3,0,0\n", s);
+          return 2;
+        }
+        ro.impulses.push_back(v);
+      }
       return tools::run(ro);
+    }
+    if (*trials) {
+      if (to.z_min_m > to.z_max_m) {
+        fmt::print(stderr, "patchpanel: --z-min {} is above --z-max {}\n", to.z_min_m, to.z_max_m);
+        return 2;
+      }
+      return tools::trials(to);
     }
     if (*topo) return tools::topo(topo_path, dot_path);
     if (*ct) {
