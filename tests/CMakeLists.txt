@@ -38,7 +38,7 @@ add_executable(topology_tests main.cpp topology/topology_test.cpp)
 target_link_libraries(topology_tests PRIVATE topology doctest::doctest)
 doctest_discover_tests(topology_tests TEST_PREFIX "topology/")
 
-add_executable(nodes_tests main.cpp nodes/algorithms_test.cpp nodes/juggler_test.cpp)
+add_executable(nodes_tests main.cpp nodes/algorithms_test.cpp nodes/processes_test.cpp nodes/juggler_test.cpp)
 target_link_libraries(nodes_tests PRIVATE nodes doctest::doctest)
 target_compile_definitions(nodes_tests PRIVATE PATCHPANEL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 doctest_discover_tests(nodes_tests TEST_PREFIX "nodes/")

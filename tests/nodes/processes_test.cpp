@@ -1,0 +1,303 @@
+// Each juggler process in isolation: wired by a small topology to test harness processes.
+#include "nodes/juggler.hpp"
+
+#include <doctest/doctest.h>
+#include <fmt/format.h>
+
+#include "sim/camera.hpp"
+#include "topology/topology.hpp"
+
+using nodes::ImageCentroid;
+using nodes::JointSample;
+using nodes::TorqueCommand;
+
+namespace {
+
+// What the harness processes record.
+std::vector<std::pair<double, double>> g_motor;          // (t, τ) reaching the motor
+std::vector<ImageCentroid> g_centroids;
+std::vector<nodes::BallMeasurement> g_measurements;
+
+
+csp::Process torque_source(csp::Out<TorqueCommand> out, double tau, double stop_s) {
+  for (csp::Time t = 0; csp::seconds(t) < stop_s; t += csp::milliseconds(1)) {
+    co_await csp::sleep_until(t);
+    co_await out.write({csp::seconds(co_await csp::now()), tau});
+  }
+}
+csp::Process joint_source(csp::Out<JointSample> out, double q, double qd) {
+  for (csp::Time t = 0;; t += csp::milliseconds(1)) {
+    co_await csp::sleep_until(t);
+    co_await out.write({csp::seconds(t), q, qd});
+  }
+}
+template <class T>
+csp::Process discard(csp::In<T> in) {
+  for (;;) (void)co_await in.read();
+}
+csp::Process motor_sink(csp::In<TorqueCommand> in) {
+  for (;;) {
+    const TorqueCommand c = co_await in.read();
+    g_motor.emplace_back(c.t_s, c.tau);
+  }
+}
+// Fields of the left camera with the ball moving on a known path, every 1/60 s.
+csp::Process scene_source(csp::Out<nodes::FieldScene> out) {
+  for (std::uint64_t k = 0; k < 12; ++k) {
+    co_await csp::sleep_until(csp::from_seconds(k / 60.0));
+    const double t = k / 60.0;
+    co_await out.write({0, k, t, {0.5 + 0.1 * t, 0.02, 0.3 + 1.5 * t - 4.9 * t * t}, true});
+  }
+}
+csp::Process centroid_sink(csp::In<ImageCentroid> in) {
+  for (;;) g_centroids.push_back(co_await in.read());
+}
+// Exact centroids of a fixed point, for the triangulator.
+csp::Process centroid_source(csp::Out<ImageCentroid> out, std::uint32_t camera, std::uint64_t board, nodes::JugglerRun* run) {
+  const sim::Camera cam(run->scenario.plant.cameras.at(camera));
+  for (std::uint64_t k = board; k < 10; k += 2) {
+    const sim::Vec3 p(0.45 + 0.01 * static_cast<double>(k), -0.03, 0.5);
+    const sim::Pixel px = *cam.project(p);
+    co_await out.write({camera, k, k / 60.0, px.x(), px.y(), 0, 0, true, 2880});
+  }
+}
+csp::Process measurement_sink(csp::In<nodes::BallMeasurement> in) {
+  for (;;) g_measurements.push_back(co_await in.read());
+}
+
+struct Rig {
+  topology::Registry r;
+  std::unique_ptr<nodes::JugglerRun> run = std::make_unique<nodes::JugglerRun>();
+  csp::Kernel k{1};
+  std::unique_ptr<topology::Network> net;
+  Rig() {
+    nodes::register_juggler(r);
+    const auto* torque = &r.message<TorqueCommand>("TorqueCommand");
+    const auto* joint = &r.message<JointSample>("JointSample");
+    const auto* field = &r.message<nodes::FieldScene>("FieldScene");
+    const auto* centroid = &r.message<ImageCentroid>("ImageCentroid");
+    const auto* meas = &r.message<nodes::BallMeasurement>("BallMeasurement");
+    using topology::Context;
+    r.add({"torque_source", "", {{"out", false, torque}}, [](Context& c) {
+             return torque_source(c.out<TorqueCommand>("out"), c.number("tau", 0, -1e3, 1e3), c.number("stop_s", 1e9, 0, 1e9));
+           }});
+    r.add({"joint_source", "", {{"out", false, joint}}, [](Context& c) {
+             return joint_source(c.out<JointSample>("out"), c.number("q", 0, -10, 10), c.number("qd", 0, -100, 100));
+           }});
+    r.add({"joint_sink", "", {{"in", true, joint}}, [](Context& c) { return discard(c.in<JointSample>("in")); }});
+    r.add({"motor_sink", "", {{"in", true, torque}}, [](Context& c) { return motor_sink(c.in<TorqueCommand>("in")); }});
+    r.add({"scene_source", "", {{"out", false, field}}, [](Context& c) { return scene_source(c.out<nodes::FieldScene>("out")); }});
+    r.add({"centroid_sink", "", {{"in", true, centroid}}, [](Context& c) { return centroid_sink(c.in<ImageCentroid>("in")); }});
+    r.add({"centroid_source", "", {{"out", false, centroid}}, [](Context& c) {
+             return centroid_source(c.out<ImageCentroid>("out"), static_cast<std::uint32_t>(c.integer("camera", 0, 0, 1)),
+                                    static_cast<std::uint64_t>(c.integer("board", 0, 0, 1)), static_cast<nodes::JugglerRun*>(c.user()));
+           }});
+    r.add({"measurement_sink", "", {{"in", true, meas}}, [](Context& c) { return measurement_sink(c.in<nodes::BallMeasurement>("in")); }});
+    g_motor.clear();
+    g_centroids.clear();
+    g_measurements.clear();
+  }
+  void build(const std::string& text) {
+    const auto t = topology::parse(text, "rig.toml", r);
+    run->scenario = nodes::Scenario{};
+    run->scenario.home_q = sim::Joints(0, -1.57, 0);
+    net = std::make_unique<topology::Network>(k, t, r, run.get());
+  }
+  // Runs until `t`, or until the finite harness sources have finished and everything
+  // else waits for ever (which the kernel reports as a deadlock).
+  void run_until(csp::Time t) {
+    try {
+      k.run_until(t);
+    } catch (const csp::Deadlock&) {
+    }
+  }
+};
+
+std::string actuator_rig(double tau, double stop_s, double q, double qd) {
+  return fmt::format(R"(
+[[processor]]
+id = "a"
+[[processor]]
+id = "h"
+kind = "host"
+[[process]]
+name = "cmd"
+type = "torque_source"
+processor = "h"
+params = {{ tau = {}, stop_s = {} }}
+[[process]]
+name = "enc"
+type = "joint_source"
+processor = "h"
+params = {{ q = {}, qd = {} }}
+[[process]]
+name = "act"
+type = "actuator"
+processor = "a"
+priority = "high"
+params = {{ joint = 1 }}
+[[process]]
+name = "state"
+type = "joint_sink"
+processor = "h"
+[[process]]
+name = "motor"
+type = "motor_sink"
+processor = "h"
+[[channel]]
+from = "cmd.out"
+to = "act.command"
+via = "bus"
+buffer = "latest"
+[[channel]]
+from = "enc.out"
+to = "act.sensor"
+via = "bus"
+buffer = "latest"
+[[channel]]
+from = "act.state"
+to = "state.in"
+via = "bus"
+[[channel]]
+from = "act.motor"
+to = "motor.in"
+via = "bus"
+)", tau, stop_s, q, qd);
+}
+
+double torque_at(double t) {
+  double tau = -1;
+  for (const auto& [when, v] : g_motor) {
+    if (when <= t + 1e-9) tau = v;
+  }
+  return tau;
+}
+
+}  // namespace
+
+TEST_CASE("an actuator passes commands within the motor's limit and clamps the rest") {
+  for (const auto& [cmd, expected] : {std::pair{12.0, 12.0}, std::pair{500.0, 60.0}, std::pair{-500.0, -60.0}}) {
+    CAPTURE(cmd);
+    Rig rig;
+    rig.build(actuator_rig(cmd, 1e9, -1.5, 0));
+    rig.run_until(csp::milliseconds(20));
+    CHECK(torque_at(0.019) == doctest::Approx(expected));
+  }
+}
+
+TEST_CASE("an actuator's watchdog turns the torque off when commands stop") {
+  Rig rig;
+  rig.build(actuator_rig(12, 0.050, -1.5, 0));
+  rig.run_until(csp::milliseconds(80));
+  CHECK(torque_at(0.049) == doctest::Approx(12));
+  CHECK(torque_at(0.060) == 0);
+  CHECK(torque_at(0.079) == 0);
+}
+
+TEST_CASE("an actuator gives no torque past a joint limit, nor above the velocity limit") {
+  {
+    Rig rig;
+    rig.build(actuator_rig(12, 1e9, 0.35, 0));  // joint 2's limit is 0.3 rad
+    rig.run_until(csp::milliseconds(20));
+    CHECK(torque_at(0.019) == 0);
+  }
+  {
+    Rig rig;
+    rig.build(actuator_rig(-12, 1e9, 0.35, 0));  // driving back inside is allowed
+    rig.run_until(csp::milliseconds(20));
+    CHECK(torque_at(0.019) == doctest::Approx(-12));
+  }
+  {
+    Rig rig;
+    rig.build(actuator_rig(12, 1e9, -1.5, 25));  // over the 20 rad/s limit
+    rig.run_until(csp::milliseconds(20));
+    CHECK(torque_at(0.019) == 0);
+    CHECK(rig.run->recorder.interlock_trips == 1);
+  }
+}
+
+TEST_CASE("a pixel processor finds the ball to a fraction of a pixel and then tracks it with a window") {
+  Rig rig;
+  rig.build(R"(
+[[processor]]
+id = "20"
+[[processor]]
+id = "h"
+kind = "host"
+[[process]]
+name = "scenes"
+type = "scene_source"
+processor = "h"
+[[process]]
+name = "pixel"
+type = "pixel_processor"
+processor = "20"
+priority = "high"
+params = { camera = 0 }
+[[process]]
+name = "out"
+type = "centroid_sink"
+processor = "h"
+[[channel]]
+from = "scenes.out"
+to = "pixel.field"
+via = "bus"
+buffer = "overwrite"
+[[channel]]
+from = "pixel.hint_out"
+to = "pixel.hint_in"
+buffer = "overwrite"
+[[channel]]
+from = "pixel.centroid"
+to = "out.in"
+via = "bus"
+)");
+  rig.run_until(csp::milliseconds(250));
+  REQUIRE(g_centroids.size() == 12);
+  const sim::Camera cam(rig.run->scenario.plant.cameras[0]);
+  for (const ImageCentroid& c : g_centroids) {
+    CAPTURE(c.field);
+    REQUIRE(c.found);
+    const double t = c.field / 60.0;
+    const sim::Pixel truth = *cam.project({0.5 + 0.1 * t, 0.02, 0.3 + 1.5 * t - 4.9 * t * t});
+    CHECK((sim::Pixel(c.u, c.v) - truth).norm() < 0.5);
+    CHECK(c.pixels == (c.field == 0 ? 512u * 256u / 8 : 48u * 60u));  // a search, then windows
+  }
+}
+
+TEST_CASE("the triangulator pairs each field's centroids and recovers the point") {
+  Rig rig;
+  std::string text = R"(
+[[processor]]
+id = "00"
+[[processor]]
+id = "h"
+kind = "host"
+[[process]]
+name = "tri"
+type = "triangulator"
+processor = "00"
+[[process]]
+name = "out"
+type = "measurement_sink"
+processor = "h"
+[[channel]]
+from = "tri.measurement"
+to = "out.in"
+via = "bus"
+)";
+  const char* ports[4] = {"left0", "left1", "right0", "right1"};
+  for (int i = 0; i < 4; ++i) {
+    text += fmt::format("[[process]]\nname = \"c{}\"\ntype = \"centroid_source\"\nprocessor = \"h\"\nparams = {{ camera = {}, board = {} }}\n",
+                        i, i / 2, i % 2);
+    text += fmt::format("[[channel]]\nfrom = \"c{}.out\"\nto = \"tri.{}\"\nvia = \"bus\"\n", i, ports[i]);
+  }
+  rig.build(text);
+  rig.run_until(csp::milliseconds(100));
+  REQUIRE(g_measurements.size() == 10);
+  for (const auto& m : g_measurements) {
+    CHECK(std::abs(m.p[0] - (0.45 + 0.01 * static_cast<double>(m.field))) < 1e-9);
+    CHECK(std::abs(m.p[1] + 0.03) < 1e-9);
+    CHECK(std::abs(m.p[2] - 0.5) < 1e-9);
+  }
+}
