@@ -146,9 +146,17 @@ void ArmDynamics::terms(const Joints& q, const Joints& qd, Mat3& m, Joints& bias
     }
     const Vec3 r = com - o2;
     const Vec3 acc = acc_o2 + part.dw.cross(r) + part.w.cross(part.w.cross(r)) - gravity_;
-    const Mat3 inertia = *part.r * part.p->inertia_kg_m2.asDiagonal() * part.r->transpose();
-    m += part.p->mass_kg * jv.transpose() * jv + jw.transpose() * inertia * jw;
-    bias += part.p->mass_kg * jv.transpose() * acc + jw.transpose() * (inertia * part.dw + part.w.cross(inertia * part.w));
+    // In the body's frame the inertia is diagonal: work there (ω_b = Rᵀ ω) rather than
+    // forming R I Rᵀ; Jωᵀ R I Rᵀ Jω = (Rᵀ Jω)ᵀ I (Rᵀ Jω).
+    const Vec3& inertia = part.p->inertia_kg_m2;
+    Mat3 jw_body;
+    jw_body.noalias() = part.r->transpose() * jw;
+    const Vec3 w_body = part.r->transpose() * part.w, dw_body = part.r->transpose() * part.dw;
+    m.noalias() += part.p->mass_kg * (jv.transpose() * jv);
+    m.noalias() += jw_body.transpose() * inertia.asDiagonal() * jw_body;
+    const Vec3 iw = inertia.cwiseProduct(w_body);
+    bias.noalias() += part.p->mass_kg * (jv.transpose() * acc);
+    bias.noalias() += jw_body.transpose() * (inertia.cwiseProduct(dw_body) + w_body.cross(iw));
   }
 }
 
