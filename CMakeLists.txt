@@ -25,6 +25,8 @@ find_package(CLI11 REQUIRED)
 find_package(doctest REQUIRED)
 find_package(benchmark QUIET)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Boost 1.74 REQUIRED)
+find_package(Threads REQUIRED)
 
 add_subdirectory(csp)
 add_subdirectory(sim)

@@ -1,8 +1,9 @@
-# csp: the occam/transputer runtime. Depends on fmt only.
+# csp: the occam/transputer runtime. Depends on fmt, and on Boost.Asio for the wall clock.
 add_library(csp
   kernel.cpp
   channel.cpp
   link.cpp
-  trace.cpp)
+  trace.cpp
+  realtime.cpp)
 target_include_directories(csp PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(csp PUBLIC fmt::fmt)
+target_link_libraries(csp PUBLIC fmt::fmt Boost::headers Threads::Threads)

@@ -542,6 +542,7 @@ Kernel::Stop Kernel::run_until(Time limit) {
       drain_posts();
       continue;
     }
+    if (stop_requested_.exchange(false, std::memory_order_acq_rel)) return Stop::stopped;
     if (live_count_ == 0) return Stop::completed;
     // then - wait for the next event and fire everything due.
     const Event* next = events_.top();

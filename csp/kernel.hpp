@@ -205,7 +205,12 @@ class Kernel {
   void spawn(Processor& where, Process proc, std::string name = {});
 
   /// Why run() returned.
-  enum class Stop { completed, time_limit };
+  enum class Stop { completed, time_limit, stopped };
+  /// Makes run() return Stop::stopped soon; safe from any thread (a signal's handler).
+  void request_stop() {
+    stop_requested_.store(true, std::memory_order_release);
+    clock_->wake();
+  }
   /// Runs until every process has finished. Throws Deadlock or ProcessFailed.
   Stop run() { return run_until(kNever); }
   /// Runs until every process has finished or time `t` is reached.
@@ -266,7 +271,8 @@ class Kernel {
   std::unique_ptr<Trace> trace_;
   std::mutex post_mutex_;
   std::vector<std::function<void()>> posted_;
-  std::atomic<bool> has_posts_{false};  // set under post_mutex_; read without it as a hint
+  std::atomic<bool> has_posts_{false};
+  std::atomic<bool> stop_requested_{false};  // set under post_mutex_; read without it as a hint
   std::vector<std::unique_ptr<Link>> links_;
 
 };

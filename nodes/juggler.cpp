@@ -86,12 +86,13 @@ Process plant_process(std::vector<Out<FieldScene>> fields, std::vector<Out<Joint
       serve_at.reset();
       rising = false;
     }
-    if (now == exposure) {
+    // ">=": on the wall clock a wake-up comes a little after the time asked for.
+    if (now >= exposure) {
       // Both cameras expose together (synchronised); the field reaches a memory board
       // once it has been read out, one field time later (Figure 5).
       for (std::uint32_t cam = 0; cam < 2; ++cam) {
-        FieldScene f{cam, next_field, now_s(now), to_array(ball.p), ball.p.z() > sc.plant.floor_z_m};
-        pending.push_back({now + csp::from_seconds(field_period_s), f});
+        FieldScene f{cam, next_field, now_s(exposure), to_array(ball.p), ball.p.z() > sc.plant.floor_z_m};
+        pending.push_back({exposure + csp::from_seconds(field_period_s), f});
       }
       ++next_field;
     }
@@ -100,9 +101,9 @@ Process plant_process(std::vector<Out<FieldScene>> fields, std::vector<Out<Joint
       co_await fields[f.camera * 2 + f.field % 2].write(f);
       pending.erase(pending.begin());
     }
-    if (now == tick) {
+    if (now >= tick) {
       for (int i = 0; i < 3; ++i) co_await joints[i].write({now_s(now), plant.arm().q[i], plant.arm().qd[i]});
-      tick += kMs;
+      while (tick <= now) tick += kMs;  // behind the wall clock: skip, do not catch up
       if (now_s(now) <= rec.trajectory_until_s && tick % (10 * kMs) == 0) rec.trajectory.emplace_back(now_s(now), ball.p);
       rec.last_t_s = now_s(now);
       if (rec.log_line && now_s(now) >= next_log) {
@@ -303,10 +304,13 @@ Process model_based(In<Reference> reference, In<ArmSample> arm, Out<Feedforward>
 ///   out log: ControlLog, towards the user interface (every 10 ms)
 Process feedback(In<Reference> reference, In<Feedforward> feedforward, std::vector<In<JointSample>> joints,
                  std::vector<Out<TorqueCommand>> torques, Out<ArmSample> arm, Out<ControlLog> log, FeedbackGains gains,
-                 Joints home) {
+                 Joints home, Recorder* rec) {
   int count = 0;
   for (csp::Time next = co_await csp::now();; next += kMs) {
     co_await csp::sleep_until(next);
+    if (rec->loop_lateness_us.size() < 10'000'000) {
+      rec->loop_lateness_us.push_back(static_cast<float>(csp::seconds(co_await csp::now() - next) * 1e6));
+    }
     // Every input holds the newest value ("latest" buffers, §4.4): reads do not wait
     // once a first value has come.
     Joints q, qd;
@@ -411,6 +415,7 @@ void register_juggler(topology::Registry& r) {
   r.add({"pixel_processor", "a CYCLOPS memory board: windowed first-moment centroid of every other field",
          {{"field", true, field}, {"hint_in", true, centroid}, {"hint_out", false, centroid}, {"centroid", false, centroid}},
          [=](Context& c) {
+           sim::Camera(run_of(c)->scenario.plant.cameras.at(static_cast<std::size_t>(c.integer("camera", 0, 0, 1)))).prepare();
            return pixel_processor(c.in<FieldScene>("field"), c.in<ImageCentroid>("hint_in"), c.out<ImageCentroid>("hint_out"),
                                   c.out<ImageCentroid>("centroid"), static_cast<std::uint32_t>(c.integer("camera", 0, 0, 1)),
                                   c.number("threshold", 128, 1, 254), run_of(c));
@@ -468,7 +473,7 @@ void register_juggler(topology::Registry& r) {
            return feedback(c.in<Reference>("reference"), c.in<Feedforward>("feedforward"),
                            {c.in<JointSample>("joint0"), c.in<JointSample>("joint1"), c.in<JointSample>("joint2")},
                            {c.out<TorqueCommand>("torque0"), c.out<TorqueCommand>("torque1"), c.out<TorqueCommand>("torque2")},
-                           c.out<ArmSample>("arm"), c.out<ControlLog>("log"), g, sc.home_q);
+                           c.out<ArmSample>("arm"), c.out<ControlLog>("log"), g, sc.home_q, &run_of(c)->recorder);
          }});
   r.add({"actuator", "one joint's actuator node with its safety interlocks (§4.5)",
          {{"command", true, torque}, {"sensor", true, joint}, {"state", false, joint}, {"motor", false, torque}},

@@ -61,6 +61,8 @@ struct Recorder {
   std::vector<ControlLog> controls;
   std::uint64_t estimates = 0;
   std::uint64_t interlock_trips = 0;
+  // The 1 kHz feedback loop's lateness at each wake-up, µs (how late after its period).
+  std::vector<float> loop_lateness_us;
   // The CSV log (time, ball, estimate, q, q_d, torques, impacts), when asked for.
   std::function<void(const std::string&)> log_line;
   double log_period_s = 0.001;

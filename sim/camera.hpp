@@ -37,6 +37,10 @@ class Camera {
   /// The same pixels as render_field, for `window` only (cheap: what a pixel processor reads).
   cv::Mat render_window(const Vec3& ball, double radius, std::uint64_t noise_seed, cv::Rect window) const;
 
+  /// Makes the sensor-noise image now rather than at the first render (which then
+  /// costs tens of milliseconds): call it before a run on the wall clock starts.
+  void prepare() const { (void)noise(); }
+
   const CameraParams& params() const { return p_; }
   const Vec3& position() const { return p_.position_m; }
   /// Columns: the camera's x, y, z axes in the base frame (⁰R_c).

@@ -5,21 +5,35 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <sys/resource.h>
 #include <unistd.h>
 
+#include <boost/asio/signal_set.hpp>
+
+#include <algorithm>
 #include <chrono>
+#include <csignal>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <random>
 #include <stdexcept>
 
+#include "csp/realtime.hpp"
 #include "nodes/juggler.hpp"
 #include "topology/topology.hpp"
 
 namespace tools {
 
 namespace {
+
+// Virtual time: a signal asks the kernel to stop (request_stop is lock-free).
+csp::Kernel* g_kernel = nullptr;
+volatile std::sig_atomic_t g_interrupted = 0;
+void on_signal(int) {
+  g_interrupted = 1;
+  if (g_kernel) g_kernel->request_stop();
+}
 
 struct ApexStats {
   std::size_t n = 0;
@@ -98,8 +112,8 @@ int run(const RunOptions& o) {
       if (p.type == "observer") p.params.insert_or_assign("predictor", false);
     }
   }
-  if (o.clock != "virtual") {
-    fmt::print(stderr, "patchpanel: --clock {}: only the virtual clock is implemented yet; valid: virtual\n", o.clock);
+  if (o.clock != "virtual" && o.clock != "realtime") {
+    fmt::print(stderr, "patchpanel: --clock {}: not known; valid: virtual, realtime\n", o.clock);
     return 2;
   }
   auto run = std::make_unique<nodes::JugglerRun>();
@@ -115,15 +129,39 @@ int run(const RunOptions& o) {
   csp::Kernel k(o.seed);
   topology::Network net(k, topo, registry, run.get());
   if (!o.trace_path.empty()) k.trace_to(o.trace_path);
+  // SIGINT and SIGTERM end the run cleanly: the kernel stops at its next wake-up, and
+  // the summary, log and trace are written as for a run that reached its duration.
+  std::unique_ptr<csp::RealtimeClock> wall_clock;
+  std::unique_ptr<boost::asio::signal_set> signals;
+  bool interrupted = false;
+  if (o.clock == "realtime") {
+    wall_clock = std::make_unique<csp::RealtimeClock>();
+    signals = std::make_unique<boost::asio::signal_set>(wall_clock->io(), SIGINT, SIGTERM);
+    signals->async_wait([&](const boost::system::error_code& ec, int) {
+      if (ec) return;
+      interrupted = true;
+      k.request_stop();
+    });
+    k.set_clock(wall_clock.get());
+  } else {
+    g_kernel = &k;
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+  }
 
   const auto start = std::chrono::steady_clock::now();
   auto wall = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
   const bool tty = isatty(2);
   double last_print = 0;
   const sim::Vec3 target = run->scenario.plant.target_apex_m;
-  const double chunk_s = std::min(1.0, o.duration_s);
+  const double chunk_s = std::min(wall_clock ? 0.1 : 1.0, o.duration_s);
+  double t_end = o.duration_s;
   for (double t = chunk_s;; t = std::min(o.duration_s, t + chunk_s)) {
-    k.run_until(csp::from_seconds(t));
+    if (k.run_until(csp::from_seconds(t)) == csp::Kernel::Stop::stopped || g_interrupted) {
+      interrupted = true;
+      t_end = csp::seconds(k.now());
+      break;
+    }
     if (o.progress && (wall() - last_print > 2 || t >= o.duration_s)) {
       last_print = wall();
       const ApexStats s = apex_stats(run->recorder, target);
@@ -134,7 +172,12 @@ int run(const RunOptions& o) {
     if (t >= o.duration_s) break;
   }
   if (o.progress && tty) fmt::print(stderr, "\n");
+  g_kernel = nullptr;
   const double wall_s = wall();
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  const double cpu_s = static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
+                       static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec) * 1e-6;
   const ApexStats s = apex_stats(run->recorder, target);
   const nodes::Recorder& r = run->recorder;
 
@@ -142,9 +185,10 @@ int run(const RunOptions& o) {
   j["topology"] = o.topology;
   j["clock"] = o.clock;
   j["seed"] = o.seed;
-  j["sim_seconds"] = o.duration_s;
+  j["sim_seconds"] = t_end;
   j["wall_seconds"] = wall_s;
-  j["speed_vs_real_time"] = o.duration_s / wall_s;
+  j["speed_vs_real_time"] = t_end / wall_s;
+  j["interrupted"] = interrupted;
   j["impacts"] = r.impacts.size();
   j["drops"] = r.drops;
   j["longest_run_impacts"] = r.longest_run_impacts;
@@ -162,6 +206,24 @@ int run(const RunOptions& o) {
                       static_cast<double>(std::max<csp::Time>(1, k.now()));
   }
   j["processor_load"] = load;
+  // Timing: the 1 kHz feedback loop's lateness after each period.
+  {
+    std::vector<float> late = r.loop_lateness_us;
+    std::sort(late.begin(), late.end());
+    auto pct = [&](double p) { return late.empty() ? 0.0 : late[static_cast<std::size_t>(p * static_cast<double>(late.size() - 1))]; };
+    nlohmann::ordered_json timing;
+    timing["feedback_loop_lateness_p50_us"] = pct(0.5);
+    timing["feedback_loop_lateness_p99_us"] = pct(0.99);
+    timing["feedback_loop_lateness_max_us"] = late.empty() ? 0.0 : late.back();
+    timing["feedback_loop_deadline_misses"] = std::count_if(late.begin(), late.end(), [](float x) { return x > 1000; });
+    timing["cpu_seconds"] = cpu_s;
+    timing["cpu_fraction_of_one_core"] = cpu_s / wall_s;
+    if (wall_clock) {
+      timing["clock_overruns"] = wall_clock->overruns();
+      timing["clock_worst_lateness_us"] = static_cast<double>(wall_clock->worst_lateness_ns()) * 1e-3;
+    }
+    j["timing"] = timing;
+  }
   const std::string summary = j.dump(2);
   if (!o.summary_path.empty()) {
     std::ofstream f(o.summary_path);
@@ -169,10 +231,10 @@ int run(const RunOptions& o) {
     f << summary << '\n';
   }
   if (!o.figure_path.empty()) write_figure(o.figure_path, r, target);
-  fmt::print("{}: {:.0f} s simulated in {:.1f} s ({:.0f}x real time): {} impacts, {} drops, longest run {} impacts; "
+  fmt::print("{}: {:.0f} s simulated in {:.1f} s ({:.0f}x real time){}: {} impacts, {} drops, longest run {} impacts; "
              "apex error {:.1f} cm rms in height, {:.1f} cm horizontally (after the first 20 impacts of each run)\n",
-             topo.name, o.duration_s, wall_s, o.duration_s / wall_s, r.impacts.size(), r.drops, r.longest_run_impacts,
-             s.height_rms * 100, s.horizontal_rms * 100);
+             topo.name, t_end, wall_s, t_end / wall_s, interrupted ? ", interrupted" : "", r.impacts.size(), r.drops,
+             r.longest_run_impacts, s.height_rms * 100, s.horizontal_rms * 100);
   if (!o.summary_path.empty()) fmt::print("summary: {}\n", o.summary_path);
   if (!o.figure_path.empty()) fmt::print("figure:  {}\n", o.figure_path);
   if (!o.log_path.empty()) fmt::print("log:     {}\n", o.log_path);

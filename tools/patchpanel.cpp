@@ -25,7 +25,7 @@ int main(int argc, char** argv) {
   tools::RunOptions ro;
   auto* run = app.add_subcommand("run", "run a topology (the juggler) and report what it did");
   run->add_option("topology", ro.topology, "topology file, e.g. topology/yale_juggler.toml")->required()->check(CLI::ExistingFile);
-  run->add_option("--clock", ro.clock, "virtual (as fast as it goes); realtime and distributed are not built yet")
+  run->add_option("--clock", ro.clock, "virtual (as fast as it goes) or realtime (the wall clock); distributed is not built yet")
       ->check(CLI::IsMember({"virtual", "realtime"}));
   run->add_option("--duration", ro.duration_s, "seconds of simulated time")->check(CLI::Range(0.001, 1e7));
   run->add_option("--seed", ro.seed, "seed of every random stream (noise, paddle, jitter)");

@@ -1,0 +1,53 @@
+// csp/realtime.hpp: the wall clock for the kernel, on a Boost.Asio event loop.
+//
+// The kernel asks its Clock to wait for the next event; this one sleeps on an
+// io_context's steady_timer until the event's wall time, or until another thread
+// posts work (Kernel::post calls wake()). No busy waiting: an idle network sleeps.
+// When the kernel is late for an event (the machine fell behind), the lateness is
+// counted rather than time stretched: events fire as soon as possible, and overruns()
+// and worst_lateness_ns() say how far behind it was.
+#pragma once
+
+#include <utility>  // before Boost 1.74's Asio with g++ 12 (DESIGN §5)
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/executor_work_guard.hpp>
+#include <boost/asio/steady_timer.hpp>
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+
+#include "csp/kernel.hpp"
+
+namespace csp {
+
+class RealtimeClock final : public Clock {
+ public:
+  /// Time 0 is now. `late_ns`: lateness above this counts as an overrun.
+  explicit RealtimeClock(Time late_ns = microseconds(500));
+
+  Time now() const override;
+  Time wait_until(Time t) override;
+  void wake() override;
+
+  /// The event loop, for signal handling and the like (run only by this clock).
+  boost::asio::io_context& io() { return io_; }
+
+  std::uint64_t waits() const { return waits_; }
+  std::uint64_t overruns() const { return overruns_; }
+  Time worst_lateness_ns() const { return worst_late_; }
+
+ private:
+  boost::asio::io_context io_;
+  // Keeps run_one() waiting for a post() when no timer is set (nothing scheduled).
+  boost::asio::executor_work_guard<boost::asio::io_context::executor_type> work_;
+  boost::asio::steady_timer timer_;
+  std::chrono::steady_clock::time_point start_;
+  Time late_ns_;
+  std::uint64_t waits_ = 0;
+  std::uint64_t overruns_ = 0;
+  Time worst_late_ = 0;
+};
+
+}  // namespace csp
