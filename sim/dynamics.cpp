@@ -6,16 +6,6 @@
 namespace sim {
 
 namespace {
-Mat3 rot_z(double a) {
-  Mat3 r;
-  r << std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a), 0, 0, 0, 1;
-  return r;
-}
-Mat3 rot_y(double a) {
-  Mat3 r;
-  r << std::cos(a), 0, std::sin(a), 0, 1, 0, -std::sin(a), 0, std::cos(a);
-  return r;
-}
 
 // One moving body: its rotation, centre of mass, and how many joints move it.
 struct Body {

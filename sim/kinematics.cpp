@@ -6,18 +6,20 @@
 namespace sim {
 
 namespace {
+double wrap(double a) { return std::remainder(a, 2 * kPi); }
+}  // namespace
+
 Mat3 rot_z(double a) {
   Mat3 r;
   r << std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a), 0, 0, 0, 1;
   return r;
 }
+
 Mat3 rot_y(double a) {
   Mat3 r;
   r << std::cos(a), 0, std::sin(a), 0, 1, 0, -std::sin(a), 0, std::cos(a);
   return r;
 }
-double wrap(double a) { return std::remainder(a, 2 * kPi); }
-}  // namespace
 
 Mat3 gripper_rotation(const Joints& q) { return rot_z(q[0]) * rot_y(q[1]) * rot_z(q[2]); }
 

@@ -19,6 +19,10 @@ struct ArmGeometry {
   double dg_m;
 };
 
+/// Rotations about the z and y axes by `a` radians.
+Mat3 rot_z(double a);
+Mat3 rot_y(double a);
+
 /// The gripper frame's rotation R(q) = Rz(q1) Ry(q2) Rz(q3); columns n, y_g, z_g.
 Mat3 gripper_rotation(const Joints& q);
 /// The shoulder o2 = d2 Rz(q1) e_y, where joints 2 and 3 meet.
