@@ -105,7 +105,8 @@ void Camera::draw(cv::Mat& img, const Vec3& ball, double radius, std::uint64_t s
     auto* row = img.ptr<std::uint8_t>(y);
     const std::int16_t* noise = noise_image->ptr<std::int16_t>(y + dy) + dx;
     for (int x = 0; x < img.cols; ++x) {
-      row[x] = static_cast<std::uint8_t>(std::clamp(row[x] + noise[x], 0, 255));
+      const int v = row[x] + noise[x];
+      row[x] = static_cast<std::uint8_t>(v < 0 ? 0 : (v > 255 ? 255 : v));
     }
   }
 }

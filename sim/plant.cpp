@@ -21,6 +21,7 @@ void Plant::reset(const ArmState& arm, const BallState& ball, double t_s) {
   arm_ = arm;
   ball_ = ball;
   t_ = t_s;
+  gap_valid_ = false;
   dropped_ = false;
   impacts_.clear();
   impulses_.clear();
@@ -33,8 +34,9 @@ void Plant::schedule_impulse(double t_s, const Vec3& dv_m_s) {
 }
 
 double Plant::gap(const ArmState& arm, const BallState& ball) const {
-  const Vec3 n = paddle_normal(arm.q);
-  const Vec3 on_plane = paddle_point(dyn_.geometry(), arm.q, 0.0);
+  const Mat3 r = gripper_rotation(arm.q);
+  const Vec3 n = r.col(0);
+  const Vec3 on_plane = shoulder(dyn_.geometry(), arm.q) + dyn_.geometry().dg_m * n;  // p(q, 0)
   return (ball.p - on_plane).dot(n) - p_.ball.radius_m;
 }
 
@@ -104,8 +106,12 @@ bool Plant::try_impact(State& x, double t) {
 void Plant::step(double h, const Joints& torque) {
   const State x0{arm_, ball_};
   State x1 = rk4(x0, h, torque);
-  const double g0 = gap(x0.arm, x0.ball);
-  if (g0 > 0 && gap(x1.arm, x1.ball) <= 0) {
+  const double g0 = gap_valid_ ? gap_ : gap(x0.arm, x0.ball);
+  const double g1 = gap(x1.arm, x1.ball);
+  gap_ = g1;
+  gap_valid_ = true;  // until something other than a plain step changes the state
+  if (g0 > 0 && g1 <= 0) {
+    gap_valid_ = false;
     // Locate the crossing: the largest time with the ball still clear, to 1 ns.
     double lo = 0, hi = h;
     while (hi - lo > 1e-9) {
@@ -128,6 +134,7 @@ void Plant::advance_to(double t_end_s, const Joints& torque) {
     if (t_next > t_) step(t_next - t_, torque);
     t_ = t_next;
     while (!impulses_.empty() && impulses_.front().first <= t_ + 1e-12) {
+      gap_valid_ = false;
       ball_.v += impulses_.front().second;
       impulses_.erase(impulses_.begin());
     }

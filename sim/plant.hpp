@@ -80,6 +80,8 @@ class Plant {
   BallState ball_;
   Joints applied_ = Joints::Zero();
   bool dropped_ = false;
+  double gap_ = 0;          // gap() of the current state, when gap_valid_
+  bool gap_valid_ = false;
   std::vector<Impact> impacts_;
   std::vector<std::pair<double, Vec3>> impulses_;  // sorted by time
 };
