@@ -18,7 +18,7 @@ int main(int argc, char** argv) {
   std::uint64_t loops = 1'000'000;
   bool par_delta = false;
   std::string trace;
-  ct->add_option("--loops", loops, "values sent round the ring")->check(CLI::Range(std::uint64_t{1}, std::uint64_t{1} << 40));
+  ct->add_option("--loops", loops, "values sent round the ring")->capture_default_str()->check(CLI::Range(std::uint64_t{1}, std::uint64_t{1} << 40));
   ct->add_flag("--par-delta", par_delta, "delta outputs its two copies in a PAR (default: SEQ)");
   ct->add_option("--trace", trace, "write a Chrome trace-event JSON file (opens in Perfetto)");
 
@@ -26,9 +26,10 @@ int main(int argc, char** argv) {
   auto* run = app.add_subcommand("run", "run a topology (the juggler) and report what it did");
   run->add_option("topology", ro.topology, "topology file, e.g. topology/yale_juggler.toml")->required()->check(CLI::ExistingFile);
   run->add_option("--clock", ro.clock, "virtual (as fast as it goes) or realtime (the wall clock); distributed is not built yet")
+      ->capture_default_str()
       ->check(CLI::IsMember({"virtual", "realtime"}));
-  run->add_option("--duration", ro.duration_s, "seconds of simulated time")->check(CLI::Range(0.001, 1e7));
-  run->add_option("--seed", ro.seed, "seed of every random stream (noise, paddle, jitter)");
+  run->add_option("--duration", ro.duration_s, "seconds of simulated time")->check(CLI::Range(0.001, 1e7))->capture_default_str();
+  run->add_option("--seed", ro.seed, "seed of every random stream (noise, paddle, jitter)")->capture_default_str();
   run->add_option("--trace", ro.trace_path, "write a Chrome trace-event JSON file (large: use short runs)");
   run->add_option("--log", ro.log_path, "write a CSV log: time, ball, estimate, q, q_d, torques, impacts (1 kHz)");
   run->add_option("--summary-json", ro.summary_path, "write the run's statistics as JSON");
@@ -42,9 +43,9 @@ int main(int argc, char** argv) {
   tools::TrialOptions to;
   auto* trials = app.add_subcommand("trials", "juggle from random initial ball states and count those that settle");
   trials->add_option("topology", to.topology, "topology file")->required()->check(CLI::ExistingFile);
-  trials->add_option("--trials", to.trials, "how many")->check(CLI::Range(1, 100000));
+  trials->add_option("--trials", to.trials, "how many")->check(CLI::Range(1, 100000))->capture_default_str();
   trials->add_option("--seed", to.seed, "seed of the draws and of each trial's noise");
-  trials->add_option("--duration", to.duration_s, "seconds of simulated time per trial")->check(CLI::Range(1.0, 1e5));
+  trials->add_option("--duration", to.duration_s, "seconds of simulated time per trial")->check(CLI::Range(1.0, 1e5))->capture_default_str();
   trials->add_option("--box-xy", to.box_xy_m, "start within ± this many m of the target, horizontally")->check(CLI::Range(0.0, 0.3));
   trials->add_option("--z-min", to.z_min_m, "lowest start height, m")->check(CLI::Range(0.1, 2.0));
   trials->add_option("--z-max", to.z_max_m, "highest start height, m")->check(CLI::Range(0.1, 2.0));
