@@ -44,4 +44,4 @@ target_link_libraries(nodes_tests PRIVATE nodes doctest::doctest)
 target_compile_definitions(nodes_tests PRIVATE PATCHPANEL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 doctest_discover_tests(nodes_tests TEST_PREFIX "nodes/")
 add_test(NAME "tools/SIGINT stops a real-time run cleanly, with its summary written"
-  COMMAND sh -c "rm -f sigint.json; $<TARGET_FILE:patchpanel> run ${PROJECT_SOURCE_DIR}/topology/yale_juggler.toml --clock realtime --duration 60 --quiet --summary-json sigint.json & pid=$!; sleep 2; kill -INT $pid; wait $pid; st=$?; [ $st -eq 0 ] && grep -q '\"interrupted\": true' sigint.json")
+  COMMAND sh -c "rm -f sigint.json; $<TARGET_FILE:patchpanel> run ${PROJECT_SOURCE_DIR}/topology/yale_juggler.toml --clock realtime --duration 60 --quiet --summary-json sigint.json & pid=$!; sleep 3; kill -INT $pid; wait $pid; st=$?; [ $st -eq 0 ] && grep -q '\"interrupted\": true' sigint.json")
