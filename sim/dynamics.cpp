@@ -5,52 +5,14 @@
 
 namespace sim {
 
-namespace {
-
-// One moving body: its rotation, centre of mass, and how many joints move it.
-struct Body {
-  Mat3 rotation;
-  Vec3 com;
-  int joints;
-};
-
-// The upper arm and the paddle assembly in configuration q.
-void bodies(const ArmParams& arm, const Joints& q, Body& upper, Body& paddle) {
-  const Vec3 o2 = arm.d2_m * Vec3(-std::sin(q[0]), std::cos(q[0]), 0);
-  upper.rotation = rot_z(q[0]) * rot_y(q[1]);
-  upper.com = o2 + upper.rotation * arm.upper.com_m;
-  upper.joints = 2;
-  paddle.rotation = upper.rotation * rot_z(q[2]);
-  paddle.com = o2 + paddle.rotation * arm.paddle.com_m;
-  paddle.joints = 3;
-}
-
-// Linear and angular velocity Jacobians of a body.
-void body_jacobians(const ArmParams& arm, const Joints& q, const Body& b, Mat3& jv, Mat3& jw) {
-  const JointAxes j = joint_axes({arm.d2_m, arm.dg_m}, q);
-  jv.setZero();
-  jw.setZero();
-  for (int i = 0; i < b.joints; ++i) {
-    jw.col(i) = j.axis.col(i);
-    jv.col(i) = j.axis.col(i).cross(b.com - j.origin[i]);
-  }
-}
-}  // namespace
-
 ArmDynamics::ArmDynamics(const ArmParams& arm, const Vec3& gravity)
     : arm_(arm), geometry_{arm.d2_m, arm.dg_m}, gravity_(gravity) {}
 
+// M and G are terms() at rest: with q̇ = 0 the velocity products vanish and the bias is G.
 Mat3 ArmDynamics::mass_matrix(const Joints& q) const {
-  Mat3 m = Mat3::Zero();
-  m(0, 0) = arm_.rotor_inertia_kg_m2;
-  Body upper, paddle;
-  bodies(arm_, q, upper, paddle);
-  for (const auto& [b, p] : {std::pair{&upper, &arm_.upper}, std::pair{&paddle, &arm_.paddle}}) {
-    Mat3 jv, jw;
-    body_jacobians(arm_, q, *b, jv, jw);
-    const Mat3 inertia = b->rotation * p->inertia_kg_m2.asDiagonal() * b->rotation.transpose();
-    m += p->mass_kg * jv.transpose() * jv + jw.transpose() * inertia * jw;
-  }
+  Mat3 m;
+  Joints bias;
+  terms(q, Joints::Zero(), m, bias);
   return m;
 }
 
@@ -74,21 +36,20 @@ Mat3 ArmDynamics::coriolis(const Joints& q, const Joints& qd) const {
 }
 
 double ArmDynamics::potential_energy(const Joints& q) const {
-  Body upper, paddle;
-  bodies(arm_, q, upper, paddle);
-  return -(arm_.upper.mass_kg * gravity_.dot(upper.com) + arm_.paddle.mass_kg * gravity_.dot(paddle.com));
+  // V = -Σ m g·x over the bodies' centres of mass (written apart from terms(), so that
+  // the tests can check G = ∂V/∂q against it).
+  const Mat3 r2 = rot_z(q[0]) * rot_y(q[1]);
+  const Mat3 r3 = r2 * rot_z(q[2]);
+  const Vec3 o2 = shoulder(geometry_, q);
+  return -(arm_.upper.mass_kg * gravity_.dot(o2 + r2 * arm_.upper.com_m) +
+           arm_.paddle.mass_kg * gravity_.dot(o2 + r3 * arm_.paddle.com_m));
 }
 
 Joints ArmDynamics::gravity_torque(const Joints& q) const {
-  Body upper, paddle;
-  bodies(arm_, q, upper, paddle);
-  Joints g = Joints::Zero();
-  for (const auto& [b, p] : {std::pair{&upper, &arm_.upper}, std::pair{&paddle, &arm_.paddle}}) {
-    Mat3 jv, jw;
-    body_jacobians(arm_, q, *b, jv, jw);
-    g -= p->mass_kg * jv.transpose() * gravity_;  // ∂V/∂q with V = -Σ m g·x
-  }
-  return g;
+  Mat3 m;
+  Joints bias;
+  terms(q, Joints::Zero(), m, bias);
+  return bias;
 }
 
 double ArmDynamics::kinetic_energy(const Joints& q, const Joints& qd) const {
