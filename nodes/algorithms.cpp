@@ -87,6 +87,11 @@ std::optional<MirrorSetpoint> mirror_setpoint(const sim::ArmGeometry& geo, const
 std::optional<Reference> mirror_law(const sim::ArmGeometry& geo, const MirrorParams& p, const BallEstimate& ball) {
   const auto set = mirror_setpoint(geo, p);
   if (!set) return std::nullopt;
+  return mirror_law(geo, p, *set, ball);
+}
+
+std::optional<Reference> mirror_law(const sim::ArmGeometry& geo, const MirrorParams& p, const MirrorSetpoint& set,
+                                    const BallEstimate& ball) {
   // The flight field F: ḃ = v, v̇ = ã (the controller's gravity: -γ along the base axis).
   const Vec3 a(0, 0, -p.gamma);
   const Jet bx{ball.p[0], ball.v[0], a.x(), 0}, by{ball.p[1], ball.v[1], a.y(), 0};
@@ -102,15 +107,15 @@ std::optional<Reference> mirror_law(const sim::ArmGeometry& geo, const MirrorPar
   const Jet rho = img->radial;
   const Jet rho_dot = rho.rate();
   Jet phi = img->phi;
-  phi.v = unwrap(phi.v, set->phi_bar);
+  phi.v = unwrap(phi.v, set.phi_bar);
   const Jet phi_dot = phi.rate();
   const double half_pi = sim::kPi / 2;
   // (21), items (i)-(iv).
   const Jet q1 = phi;                                                             // (i)
-  const Jet q2 = -half_pi + (-(p.kappa0 + p.kappa1 * (eta - Jet::constant(set->eta_bar)))) *
+  const Jet q2 = -half_pi + (-(p.kappa0 + p.kappa1 * (eta - Jet::constant(set.eta_bar)))) *
                                (img->theta + Jet::constant(half_pi))               // (ii)
-                 + p.kappa00 * (rho - Jet::constant(set->rho_bar)) + p.kappa01 * rho_dot;  // (iii)
-  const Jet q3 = p.kappa10 * (phi - Jet::constant(set->phi_bar)) + p.kappa11 * phi_dot;     // (iv)
+                 + p.kappa00 * (rho - Jet::constant(set.rho_bar)) + p.kappa01 * rho_dot;  // (iii)
+  const Jet q3 = p.kappa10 * (phi - Jet::constant(set.phi_bar)) + p.kappa11 * phi_dot;     // (iv)
   Reference r;
   r.t_s = ball.t_s;
   r.active = true;

@@ -53,15 +53,19 @@ struct MirrorParams {
   double gamma;
 };
 
-/// (19)-(21) evaluated on the ball's flight as Jets: q_d and its exact derivatives
-/// q̇_d = Dm F, q̈_d. Empty if the ball is out of the arm's reach.
-std::optional<Reference> mirror_law(const sim::ArmGeometry& geo, const MirrorParams& p, const BallEstimate& ball);
-
 /// The set point of (21) for a target apex: η̄, ρ̄ and φ̄.
 struct MirrorSetpoint {
   double eta_bar, rho_bar, phi_bar;
 };
+/// Empty if the target is out of the arm's reach.
 std::optional<MirrorSetpoint> mirror_setpoint(const sim::ArmGeometry& geo, const MirrorParams& p);
+
+/// (19)-(21) evaluated on the ball's flight as Jets: q_d and its exact derivatives
+/// q̇_d = Dm F, q̈_d. Empty if the ball is out of the arm's reach.
+std::optional<Reference> mirror_law(const sim::ArmGeometry& geo, const MirrorParams& p, const MirrorSetpoint& set,
+                                    const BallEstimate& ball);
+/// The same, working the set point out first.
+std::optional<Reference> mirror_law(const sim::ArmGeometry& geo, const MirrorParams& p, const BallEstimate& ball);
 
 /// The gains of (22)'s feedback part, per joint.
 struct FeedbackGains {

@@ -262,9 +262,10 @@ Process mirror(In<BallEstimate> state, Out<Reference> reference_fb, Out<Referenc
   // that the controllers' "latest value" inputs have a value from the start.
   co_await reference_fb.write(Reference{});
   co_await reference_ff.write(Reference{});
+  const auto set = mirror_setpoint(geo, params);  // η̄, ρ̄, φ̄: fixed for the run
   for (;;) {
     const BallEstimate s = co_await state.read();
-    const auto r = mirror_law(geo, params, s);
+    const auto r = set ? mirror_law(geo, params, *set, s) : std::nullopt;
     co_await csp::compute(csp::flops(600));
     if (!r) continue;
     co_await reference_fb.write(*r);
