@@ -62,8 +62,10 @@ class Encoder {
       put(static_cast<std::underlying_type_t<T>>(v));
     } else if constexpr (std::is_arithmetic_v<T>) {
       static_assert(std::endian::native == std::endian::little, "encoder assumes little-endian");
-      const auto* bytes = reinterpret_cast<const std::uint8_t*>(&v);
-      out_.insert(out_.end(), bytes, bytes + sizeof(T));
+      // (resize + memcpy: g++ 12 warns falsely on vector::insert of a few bytes here)
+      const auto n = out_.size();
+      out_.resize(n + sizeof(T));
+      std::memcpy(out_.data() + n, &v, sizeof(T));
     } else if constexpr (requires { std::tuple_size<T>::value; typename T::value_type; }) {
       for (const auto& e : v) put(e);  // std::array
     } else if constexpr (requires { v.size(); v.data(); typename T::value_type; }) {

@@ -11,12 +11,6 @@ using csp::Process;
 using csp::Time;
 
 namespace {
-// A T800's speed with 1 ns ticks, so that times read back exactly.
-csp::ProcessorKind fine_t800() {
-  csp::ProcessorKind k = csp::ProcessorKind::t800();
-  k.tick_high_ns = k.tick_low_ns = 1;
-  return k;
-}
 Process work(csp::Time start, csp::Cost cost, std::vector<Time>* done) {
   co_await csp::sleep_until(start);
   co_await csp::compute(cost);
@@ -26,7 +20,7 @@ Process work(csp::Time start, csp::Cost cost, std::vector<Time>* done) {
 
 TEST_CASE("compute takes the modelled time: ns, T800 operations and flops") {
   csp::Kernel k;
-  csp::Processor& t = k.add_processor("T", fine_t800());
+  csp::Processor& t = k.add_processor("T", test::fine_t800());
   std::vector<Time> done;
   auto proc = [&]() -> Process {
     co_await csp::compute(csp::milliseconds(1));
@@ -44,8 +38,8 @@ TEST_CASE("compute takes the modelled time: ns, T800 operations and flops") {
 
 TEST_CASE("computes on one processor take turns; on two they overlap") {
   csp::Kernel k;
-  csp::Processor& a = k.add_processor("A", fine_t800());
-  csp::Processor& b = k.add_processor("B", fine_t800());
+  csp::Processor& a = k.add_processor("A", test::fine_t800());
+  csp::Processor& b = k.add_processor("B", test::fine_t800());
   std::vector<Time> on_a, on_b;
   k.spawn(a, work(0, csp::cost_ns(1'000), &on_a));
   k.spawn(a, work(0, csp::cost_ns(1'000), &on_a));
@@ -57,7 +51,7 @@ TEST_CASE("computes on one processor take turns; on two they overlap") {
 
 TEST_CASE("high priority pre-empts a low priority compute, which then resumes") {
   csp::Kernel k;
-  csp::Processor& t = k.add_processor("T", fine_t800());
+  csp::Processor& t = k.add_processor("T", test::fine_t800());
   std::vector<Time> low, high;
   k.spawn(t, work(0, csp::cost_ns(1'000'000), &low).at(Priority::low));
   k.spawn(t, work(300'000, csp::cost_ns(200'000), &high).at(Priority::high));
@@ -70,7 +64,7 @@ TEST_CASE("high priority pre-empts a low priority compute, which then resumes") 
 
 TEST_CASE("a low process made ready during a compute waits for the CPU; a high one does not") {
   csp::Kernel k;
-  csp::Processor& t = k.add_processor("T", fine_t800());
+  csp::Processor& t = k.add_processor("T", test::fine_t800());
   std::vector<Time> busy, low_woke, high_woke;
   auto waker = [](Time at, std::vector<Time>* out) -> Process {
     co_await csp::sleep_until(at);

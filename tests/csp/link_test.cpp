@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "csp/csp.hpp"
+#include "net.hpp"
 
 using csp::Process;
 using csp::Time;
@@ -13,16 +14,10 @@ using csp::Time;
 namespace {
 using Block = std::array<std::uint8_t, 100>;  // encodes to exactly 100 bytes
 
-// T800s whose TIMERs tick every nanosecond, so that times read back exactly.
-csp::ProcessorKind fine_t800() {
-  csp::ProcessorKind k = csp::ProcessorKind::t800();
-  k.tick_high_ns = k.tick_low_ns = 1;
-  return k;
-}
 struct TwoT800 {
   csp::Kernel k{3};
-  csp::Processor& a = k.add_processor("A", fine_t800());
-  csp::Processor& b = k.add_processor("B", fine_t800());
+  csp::Processor& a = k.add_processor("A", test::fine_t800());
+  csp::Processor& b = k.add_processor("B", test::fine_t800());
 };
 }  // namespace
 
