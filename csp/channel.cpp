@@ -92,8 +92,7 @@ bool AltRun::pass1(GuardBase* const* g, std::size_t n, bool fair) {
   ProcessState& p = current();
   const Kernel& k = p.processor_->kernel();
   const std::size_t start = fair && n ? p.alt_rotation_ % n : 0;
-  for (std::size_t j = 0; j < n; ++j) {
-    const std::size_t i = (start + j) % n;
+  for (std::size_t j = 0, i = start; j < n; ++j, i = i + 1 == n ? 0 : i + 1) {
     if (g[i]->enabled_ && g[i]->ready(k, p)) {
       g[i]->commit();
       chosen_ = static_cast<int>(i);

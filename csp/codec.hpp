@@ -41,31 +41,67 @@ template <class Ar, class T>
 concept HasSerialize = requires(Ar& ar, T& t) { serialize(ar, t); };
 }  // namespace detail
 
-/// Appends the encoding of values to a byte vector.
+/// Counts the bytes Encoder would write: the same walk over the same serialize().
+class Sizer {
+ public:
+  template <class... T>
+  void operator()(const T&... v) {
+    (add(v), ...);
+  }
+  std::size_t size() const { return n_; }
+
+ private:
+  template <class T>
+  void add(const T& v) {
+    if constexpr (std::is_same_v<T, Signal> || std::is_same_v<T, bool>) {
+      n_ += 1;
+    } else if constexpr (std::is_enum_v<T>) {
+      n_ += sizeof(std::underlying_type_t<T>);
+    } else if constexpr (std::is_arithmetic_v<T>) {
+      n_ += sizeof(T);
+    } else if constexpr (requires { std::tuple_size<T>::value; typename T::value_type; }) {
+      for (const auto& e : v) add(e);
+    } else if constexpr (requires { v.size(); v.data(); typename T::value_type; }) {
+      n_ += sizeof(std::uint32_t);
+      for (const auto& e : v) add(e);
+    } else {
+      serialize(*this, const_cast<T&>(v));
+    }
+  }
+  std::size_t n_ = 0;
+};
+
+/// Appends the encoding of values to a byte vector. The outermost call sizes the
+/// vector once (Sizer) and then writes through a cursor.
 class Encoder {
  public:
   explicit Encoder(std::vector<std::uint8_t>& out) : out_(out) {}
 
   template <class... T>
   void operator()(const T&... v) {
+    if (depth_++ == 0) {
+      Sizer sizer;
+      sizer(v...);
+      pos_ = out_.size();
+      out_.resize(pos_ + sizer.size());
+    }
     (put(v), ...);
+    --depth_;
   }
 
  private:
   template <class T>
   void put(const T& v) {
     if constexpr (std::is_same_v<T, Signal>) {
-      out_.push_back(0);
+      out_[pos_++] = 0;
     } else if constexpr (std::is_same_v<T, bool>) {
-      out_.push_back(v ? 1 : 0);
+      out_[pos_++] = v ? 1 : 0;
     } else if constexpr (std::is_enum_v<T>) {
       put(static_cast<std::underlying_type_t<T>>(v));
     } else if constexpr (std::is_arithmetic_v<T>) {
       static_assert(std::endian::native == std::endian::little, "encoder assumes little-endian");
-      // (resize + memcpy: g++ 12 warns falsely on vector::insert of a few bytes here)
-      const auto n = out_.size();
-      out_.resize(n + sizeof(T));
-      std::memcpy(out_.data() + n, &v, sizeof(T));
+      std::memcpy(out_.data() + pos_, &v, sizeof(T));
+      pos_ += sizeof(T);
     } else if constexpr (requires { std::tuple_size<T>::value; typename T::value_type; }) {
       for (const auto& e : v) put(e);  // std::array
     } else if constexpr (requires { v.size(); v.data(); typename T::value_type; }) {
@@ -78,6 +114,8 @@ class Encoder {
     }
   }
   std::vector<std::uint8_t>& out_;
+  std::size_t pos_ = 0;
+  int depth_ = 0;
 };
 
 /// Reads values back from bytes made by Encoder.
@@ -93,11 +131,11 @@ class Decoder {
 
  private:
   void need(std::size_t n) const {
-    if (remaining() < n) {
-      throw DecodeError("decode: message truncated: needed " + std::to_string(n) +
-                        " more bytes at offset " + std::to_string(pos_) + " of " +
-                        std::to_string(in_.size()));
-    }
+    if (remaining() < n) [[unlikely]] truncated(n);
+  }
+  [[noreturn, gnu::cold, gnu::noinline]] void truncated(std::size_t n) const {
+    throw DecodeError("decode: message truncated: needed " + std::to_string(n) + " more bytes at offset " +
+                      std::to_string(pos_) + " of " + std::to_string(in_.size()));
   }
   template <class T>
   void get(T& v) {

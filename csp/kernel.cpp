@@ -118,7 +118,7 @@ Processor::Processor(Kernel* k, std::string name, ProcessorKind kind, std::size_
 Time Processor::duration(Cost c) const {
   // ops / (ops per µs) = µs; × 1000 = ns.
   const double ns = static_cast<double>(c.ns) + c.ops * 1e3 / kind_.mips + c.flops * 1e3 / kind_.mflops;
-  return static_cast<Time>(std::llround(ns));
+  return round_ns(ns);
 }
 
 // ---- processes ------------------------------------------------------------------------

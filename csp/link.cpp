@@ -42,7 +42,7 @@ int Link::direction_from(const Processor& from) const {
 
 Time Link::transmission_ns(std::size_t bytes) const {
   const double bits = static_cast<double>(bytes) * params_.bits_per_byte;
-  return params_.overhead_ns + static_cast<Time>(std::llround(bits * 1e9 / params_.bitrate_bps));
+  return params_.overhead_ns + round_ns(bits * 1e9 / params_.bitrate_bps);
 }
 
 Time Link::occupy(int dir, Time now, Time duration, Time* start) {
@@ -65,7 +65,7 @@ Time Link::send(int dir, Time now, std::size_t bytes, Time* start) {
 }
 
 Time Link::acknowledge(int dir, Time now) {
-  const Time ack_ns = static_cast<Time>(std::llround(params_.ack_bits * 1e9 / params_.bitrate_bps));
+  const Time ack_ns = round_ns(params_.ack_bits * 1e9 / params_.bitrate_bps);
   return occupy(1 - dir, now, ack_ns, nullptr);
 }
 

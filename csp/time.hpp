@@ -17,8 +17,11 @@ inline constexpr Time kNever = std::numeric_limits<Time>::max();
 constexpr Time microseconds(std::int64_t n) { return n * 1'000; }
 /// Nanoseconds in `n` milliseconds.
 constexpr Time milliseconds(std::int64_t n) { return n * 1'000'000; }
+/// `ns` rounded to the nearest integer, halves away from zero, as std::llround does;
+/// inline, because time conversions sit on the kernel's hot paths.
+constexpr Time round_ns(double ns) { return static_cast<Time>(ns < 0 ? ns - 0.5 : ns + 0.5); }
 /// Nanoseconds in `s` seconds, rounded to the nearest nanosecond.
-inline Time from_seconds(double s) { return static_cast<Time>(std::llround(s * 1e9)); }
+constexpr Time from_seconds(double s) { return round_ns(s * 1e9); }
 /// The time `t` in seconds.
 constexpr double seconds(Time t) { return static_cast<double>(t) * 1e-9; }
 

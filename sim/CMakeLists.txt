@@ -17,3 +17,6 @@ target_include_directories(sim PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(sim SYSTEM PUBLIC ${OPENCV_INCLUDE_DIR})
 target_link_libraries(sim PUBLIC Eigen3::Eigen fmt::fmt
   ${OPENCV_core_LIBRARY} ${OPENCV_imgproc_LIBRARY} ${OPENCV_imgcodecs_LIBRARY})
+# The camera's per-pixel loops (noise, threshold, moments) are written for the
+# vectoriser; -O2's "very cheap" cost model leaves them scalar.
+set_source_files_properties(camera.cpp PROPERTIES COMPILE_OPTIONS "-fvect-cost-model=dynamic")

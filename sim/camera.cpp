@@ -101,12 +101,15 @@ void Camera::draw(cv::Mat& img, const Vec3& ball, double radius, std::uint64_t s
   const std::uint64_t h = mix(seed);
   const int dx = static_cast<int>(h % static_cast<std::uint64_t>(p_.width_px)) + offset.x;
   const int dy = static_cast<int>((h >> 32) % static_cast<std::uint64_t>(p_.height_px)) + offset.y;
-  for (int y = 0; y < img.rows; ++y) {
-    auto* row = img.ptr<std::uint8_t>(y);
-    const std::int16_t* noise = noise_image->ptr<std::int16_t>(y + dy) + dx;
-    for (int x = 0; x < img.cols; ++x) {
-      const int v = row[x] + noise[x];
-      row[x] = static_cast<std::uint8_t>(v < 0 ? 0 : (v > 255 ? 255 : v));
+  const int rows = img.rows, cols = img.cols;  // locals: stores to bytes may alias members
+  for (int y = 0; y < rows; ++y) {
+    // Saturating add in 16 bits: a loop the compiler turns into vector instructions
+    // (sim/CMakeLists.txt asks for them on this file).
+    std::uint8_t* __restrict row = img.ptr<std::uint8_t>(y);
+    const std::int16_t* __restrict noise = noise_image->ptr<std::int16_t>(y + dy) + dx;
+    for (int x = 0; x < cols; ++x) {
+      const std::int16_t v = static_cast<std::int16_t>(row[x] + noise[x]);
+      row[x] = static_cast<std::uint8_t>(std::clamp<std::int16_t>(v, 0, 255));
     }
   }
 }
@@ -125,11 +128,26 @@ cv::Mat Camera::render_window(const Vec3& ball, double radius, std::uint64_t noi
 }
 
 std::optional<Centroid> windowed_centroid(const cv::Mat& window, cv::Point origin, double threshold) {
-  cv::Mat binary;
-  cv::threshold(window, binary, threshold, 1, cv::THRESH_BINARY);  // 0 or 1
-  const cv::Moments m = cv::moments(binary, false);  // the moments of a 0/1 image are its area's
-  if (m.m00 <= 0) return std::nullopt;
-  return Centroid{Pixel(origin.x + m.m10 / m.m00, origin.y + m.m01 / m.m00), m.m00};
+  // Threshold and first moments in one pass, as the pixel processors' boards did: the
+  // area is the count of pixels above the threshold, the centroid their mean position.
+  CV_Assert(window.type() == CV_8UC1);
+  const int t = static_cast<int>(std::floor(threshold));  // v > threshold  <=>  v > floor(threshold)
+  std::int64_t m00 = 0, m10 = 0, m01 = 0;
+  for (int y = 0; y < window.rows; ++y) {
+    const std::uint8_t* row = window.ptr<std::uint8_t>(y);
+    std::int32_t count = 0, sum_x = 0;
+    for (int x = 0; x < window.cols; ++x) {
+      const std::int32_t on = row[x] > t;
+      count += on;
+      sum_x += on * x;
+    }
+    m00 += count;
+    m10 += sum_x;
+    m01 += static_cast<std::int64_t>(count) * y;
+  }
+  if (m00 == 0) return std::nullopt;
+  const double area = static_cast<double>(m00);
+  return Centroid{Pixel(origin.x + static_cast<double>(m10) / area, origin.y + static_cast<double>(m01) / area), area};
 }
 
 std::optional<Vec3> triangulate(const Camera& right, const Pixel& ur, const Camera& left, const Pixel& ul) {

@@ -5,6 +5,26 @@
 
 namespace sim {
 
+namespace {
+// M x = b for the symmetric positive definite 3 × 3 M, by its adjugate: about 30
+// flops and one division, where a general factorisation loops and pivots. It runs
+// four times per plant step.
+Joints solve_spd(const Mat3& m, const Joints& b) {
+  const double a00 = m(1, 1) * m(2, 2) - m(1, 2) * m(1, 2);
+  const double a01 = m(0, 2) * m(1, 2) - m(0, 1) * m(2, 2);
+  const double a02 = m(0, 1) * m(1, 2) - m(0, 2) * m(1, 1);
+  const double a11 = m(0, 0) * m(2, 2) - m(0, 2) * m(0, 2);
+  const double a12 = m(0, 1) * m(0, 2) - m(0, 0) * m(1, 2);
+  const double a22 = m(0, 0) * m(1, 1) - m(0, 1) * m(0, 1);
+  const double inv_det = 1.0 / (m(0, 0) * a00 + m(0, 1) * a01 + m(0, 2) * a02);
+  return inv_det * Joints(a00 * b[0] + a01 * b[1] + a02 * b[2], a01 * b[0] + a11 * b[1] + a12 * b[2],
+                          a02 * b[0] + a12 * b[1] + a22 * b[2]);
+}
+
+// Rᵀ v, written out: Eigen leaves this small product as an out-of-line call at -O2.
+inline Vec3 transpose_times(const Mat3& r, const Vec3& v) { return {r.col(0).dot(v), r.col(1).dot(v), r.col(2).dot(v)}; }
+}  // namespace
+
 ArmDynamics::ArmDynamics(const ArmParams& arm, const Vec3& gravity)
     : arm_(arm), geometry_{arm.d2_m, arm.dg_m}, gravity_(gravity) {}
 
@@ -64,16 +84,24 @@ void ArmDynamics::terms(const Joints& q, const Joints& qd, Mat3& m, Joints& bias
   // τ = Σ_k m Jvᵀ (Jv q̈ + J̇v q̇) + Jωᵀ (I (Jω q̈ + J̇ω q̇) + ω × Iω) - m Jvᵀ g: with q̈ = 0
   // the accelerations are the velocity products. Axis a1 is fixed; a2 turns with
   // ω1 = q̇1 a1; a3 turns with ω2. The shoulder o2 turns with ω1.
+  // This runs four times per plant step: each sine and cosine is taken once, and M is
+  // built from its lower triangle by dot products of the Jacobians' columns.
   const double c1 = std::cos(q[0]), s1 = std::sin(q[0]);
-  const Mat3 r2 = rot_z(q[0]) * rot_y(q[1]);
-  const Mat3 r3 = r2 * rot_z(q[2]);
-  const Vec3 a1 = Vec3::UnitZ(), a2(-s1, c1, 0), a3 = r3.col(2);
-  const Vec3 o2 = arm_.d2_m * a2;
-  const Vec3 w1 = qd[0] * a1;
-  const Vec3 w2 = w1 + qd[1] * a2;
-  const Vec3 w3 = w2 + qd[2] * a3;
-  const Vec3 dw2 = qd[1] * w1.cross(a2);        // ȧ2 q̇2
-  const Vec3 dw3 = dw2 + qd[2] * w2.cross(a3);  // + ȧ3 q̇3
+  const double c2 = std::cos(q[1]), s2 = std::sin(q[1]);
+  const double c3 = std::cos(q[2]), s3 = std::sin(q[2]);
+  Mat3 r2;  // rot_z(q1) rot_y(q2)
+  r2 << c1 * c2, -s1, c1 * s2, s1 * c2, c1, s1 * s2, -s2, 0, c2;
+  Mat3 r3;  // r2 rot_z(q3)
+  r3.col(0) = c3 * r2.col(0) + s3 * r2.col(1);
+  r3.col(1) = c3 * r2.col(1) - s3 * r2.col(0);
+  r3.col(2) = r2.col(2);
+  const Vec3 a[3] = {Vec3::UnitZ(), r2.col(1), r3.col(2)};  // a2 = (-s1, c1, 0)
+  const Vec3 o2 = arm_.d2_m * a[1];
+  const Vec3 w1 = qd[0] * a[0];
+  const Vec3 w2 = w1 + qd[1] * a[1];
+  const Vec3 w3 = w2 + qd[2] * a[2];
+  const Vec3 dw2 = qd[1] * w1.cross(a[1]);        // ȧ2 q̇2
+  const Vec3 dw3 = dw2 + qd[2] * w2.cross(a[2]);  // + ȧ3 q̇3
   const Vec3 acc_o2 = w1.cross(w1.cross(o2));
   m.setZero();
   m(0, 0) = arm_.rotor_inertia_kg_m2;
@@ -85,30 +113,26 @@ void ArmDynamics::terms(const Joints& q, const Joints& qd, Mat3& m, Joints& bias
     Vec3 w, dw;
   } parts[] = {{&r2, &arm_.upper, 2, w2, dw2}, {&r3, &arm_.paddle, 3, w3, dw3}};
   for (const auto& part : parts) {
-    const Vec3 com = o2 + *part.r * part.p->com_m;
-    Mat3 jv = Mat3::Zero(), jw = Mat3::Zero();
-    jw.col(0) = a1;
-    jv.col(0) = a1.cross(com);
-    jw.col(1) = a2;
-    jv.col(1) = a2.cross(com - o2);
-    if (part.joints == 3) {
-      jw.col(2) = a3;
-      jv.col(2) = a3.cross(com - o2);
-    }
-    const Vec3 r = com - o2;
-    const Vec3 acc = acc_o2 + part.dw.cross(r) + part.w.cross(part.w.cross(r)) - gravity_;
+    const Mat3& rot = *part.r;
+    const Vec3 r = rot * part.p->com_m;  // from the shoulder o2 to the centre of mass
+    const Vec3 jv[3] = {a[0].cross(o2 + r), a[1].cross(r), a[2].cross(r)};  // Jv's columns
     // In the body's frame the inertia is diagonal: work there (ω_b = Rᵀ ω) rather than
-    // forming R I Rᵀ; Jωᵀ R I Rᵀ Jω = (Rᵀ Jω)ᵀ I (Rᵀ Jω).
+    // forming R I Rᵀ; Jωᵀ R I Rᵀ Jω = (Rᵀ Jω)ᵀ I (Rᵀ Jω). Jω's columns are the axes.
     const Vec3& inertia = part.p->inertia_kg_m2;
-    Mat3 jw_body;
-    jw_body.noalias() = part.r->transpose() * jw;
-    const Vec3 w_body = part.r->transpose() * part.w, dw_body = part.r->transpose() * part.dw;
-    m.noalias() += part.p->mass_kg * (jv.transpose() * jv);
-    m.noalias() += jw_body.transpose() * inertia.asDiagonal() * jw_body;
-    const Vec3 iw = inertia.cwiseProduct(w_body);
-    bias.noalias() += part.p->mass_kg * (jv.transpose() * acc);
-    bias.noalias() += jw_body.transpose() * (inertia.cwiseProduct(dw_body) + w_body.cross(iw));
+    const Vec3 jw[3] = {transpose_times(rot, a[0]), transpose_times(rot, a[1]), transpose_times(rot, a[2])};
+    const Vec3 acc = acc_o2 + part.dw.cross(r) + part.w.cross(part.w.cross(r)) - gravity_;
+    const Vec3 w_body = transpose_times(rot, part.w), dw_body = transpose_times(rot, part.dw);
+    const Vec3 spin = inertia.cwiseProduct(dw_body) + w_body.cross(inertia.cwiseProduct(w_body));
+    const double mass = part.p->mass_kg;
+    for (int i = 0; i < part.joints; ++i) {
+      const Vec3 ijw = inertia.cwiseProduct(jw[i]);
+      for (int j = 0; j <= i; ++j) m(i, j) += mass * jv[i].dot(jv[j]) + ijw.dot(jw[j]);
+      bias[i] += mass * jv[i].dot(acc) + jw[i].dot(spin);
+    }
   }
+  m(0, 1) = m(1, 0);
+  m(0, 2) = m(2, 0);
+  m(1, 2) = m(2, 1);
 }
 
 Joints ArmDynamics::coriolis_torque(const Joints& q, const Joints& qd) const {
@@ -123,7 +147,7 @@ Joints ArmDynamics::acceleration(const Joints& q, const Joints& qd, const Joints
   Joints bias;
   terms(q, qd, m, bias);
   const Joints rhs = saturate(torque) - bias - arm_.viscous_friction_Nm_s.cwiseProduct(qd);
-  return m.ldlt().solve(rhs);
+  return solve_spd(m, rhs);
 }
 
 }  // namespace sim
