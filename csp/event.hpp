@@ -14,6 +14,9 @@
 namespace csp {
 
 class Kernel;
+namespace detail {
+[[noreturn]] void broken_invariant(const char* file, int line, const char* what);
+}
 
 /// Something that happens at a time: a wake-up, the end of a compute, a link delivery.
 class Event {
@@ -36,10 +39,33 @@ class Event {
 /// A min-heap of events by (time, sequence).
 class EventHeap {
  public:
-  void push(Event* e, Time at);
-  void remove(Event* e);
+  void push(Event* e, Time at) {
+    if (e->scheduled()) [[unlikely]] detail::broken_invariant(__FILE__, __LINE__, "event scheduled twice");
+    e->at_ = at;
+    e->seq_ = next_seq_++;
+    heap_.push_back(e);
+    e->index_ = static_cast<std::uint32_t>(heap_.size() - 1);
+    sift_up(heap_.size() - 1);
+  }
+  /// Cancels a scheduled event.
+  void remove(Event* e) {
+    if (!e->scheduled()) [[unlikely]] detail::broken_invariant(__FILE__, __LINE__, "event not scheduled");
+    const std::size_t i = e->index_;
+    e->index_ = Event::kNotScheduled;
+    Event* last = heap_.back();
+    heap_.pop_back();
+    if (i == heap_.size()) return;
+    place(i, last);
+    if (i > 0) sift_up(i);
+    sift_down(last->index_);
+  }
   Event* top() const { return heap_.empty() ? nullptr : heap_.front(); }
-  Event* pop();
+  Event* pop() {
+    if (heap_.empty()) return nullptr;
+    Event* e = heap_.front();
+    remove(e);
+    return e;
+  }
   bool empty() const { return heap_.empty(); }
   std::size_t size() const { return heap_.size(); }
   /// Forgets every event without firing or touching it (the kernel is shutting down).

@@ -47,34 +47,6 @@ const char* priority_name(Priority p) { return p == Priority::high ? "high" : "l
 
 // ---- events ---------------------------------------------------------------------------
 
-void EventHeap::push(Event* e, Time at) {
-  CSP_CHECK(!e->scheduled());
-  e->at_ = at;
-  e->seq_ = next_seq_++;
-  heap_.push_back(e);
-  e->index_ = static_cast<std::uint32_t>(heap_.size() - 1);
-  sift_up(heap_.size() - 1);
-}
-
-void EventHeap::remove(Event* e) {
-  CSP_CHECK(e->scheduled());
-  const std::size_t i = e->index_;
-  e->index_ = Event::kNotScheduled;
-  Event* last = heap_.back();
-  heap_.pop_back();
-  if (i == heap_.size()) return;
-  place(i, last);
-  sift_up(i);
-  sift_down(last->index_);
-}
-
-Event* EventHeap::pop() {
-  if (heap_.empty()) return nullptr;
-  Event* e = heap_.front();
-  remove(e);
-  return e;
-}
-
 void EventHeap::clear() {
   // The events may already be gone (a topology's channels own theirs and can be
   // destroyed before the kernel): forget them without touching them.
@@ -482,10 +454,11 @@ bool Kernel::settle(Processor& c) {
 
 bool Kernel::settle() {
   if (dirty_.empty()) return false;
-  std::vector<Processor*> dirty;
-  dirty.swap(dirty_);
+  // Swap with a member, not a local, so that neither vector gives up its capacity.
+  settling_.clear();
+  settling_.swap(dirty_);
   bool moved = false;
-  for (Processor* c : dirty) {
+  for (Processor* c : settling_) {
     c->dirty_ = false;
     if (settle(*c)) {
       moved = true;

@@ -261,6 +261,7 @@ class Kernel {
   detail::ProcessQueue ready_[2];
   std::vector<std::unique_ptr<Processor>> processors_;
   std::vector<Processor*> dirty_;
+  std::vector<Processor*> settling_;  // settle()'s working copy of dirty_
   ProcessState* live_head_ = nullptr;
   std::size_t live_count_ = 0;
   std::uint64_t next_id_ = 1;

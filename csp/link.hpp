@@ -7,6 +7,7 @@
 // then does the writer resume, so a channel over a link stays synchronous.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <random>
 #include <string>
@@ -43,15 +44,23 @@ class Link {
   /// "00:2-12:0": processor:port at each end.
   std::string label() const;
   /// The direction (0: end 0 to end 1, 1: back) that leaves `from`, or -1.
-  int direction_from(const Processor& from) const;
+  int direction_from(const Processor& from) const {
+    return &from == end_[0] ? 0 : &from == end_[1] ? 1 : -1;
+  }
 
   /// The time `bytes` occupy a direction of the link.
-  Time transmission_ns(std::size_t bytes) const;
+  Time transmission_ns(std::size_t bytes) const {
+    return params_.overhead_ns + round_ns(static_cast<double>(bytes) * params_.bits_per_byte * 1e9 / params_.bitrate_bps);
+  }
   /// Sends a message of `bytes` in direction `dir` at `now`; returns its arrival time.
   /// `start` receives the time it began to occupy the line.
-  Time send(int dir, Time now, std::size_t bytes, Time* start);
+  Time send(int dir, Time now, std::size_t bytes, Time* start) {
+    dir_[dir].messages += 1;
+    dir_[dir].bytes += bytes;
+    return occupy(dir, now, transmission_ns(bytes), start);
+  }
   /// Sends the acknowledgement back against direction `dir`; returns its arrival time.
-  Time acknowledge(int dir, Time now);
+  Time acknowledge(int dir, Time now) { return occupy(1 - dir, now, ack_ns_, nullptr); }
 
   std::uint64_t messages(int dir) const { return dir_[dir].messages; }
   std::uint64_t bytes(int dir) const { return dir_[dir].bytes; }
@@ -59,7 +68,19 @@ class Link {
   Time busy_ns(int dir) const { return dir_[dir].busy_ns; }
 
  private:
-  Time occupy(int dir, Time now, Time duration, Time* start);
+  // Both directions' timing (messages and acknowledgements) goes through here.
+  Time occupy(int dir, Time now, Time duration, Time* start) {
+    Direction& d = dir_[dir];
+    const Time s = std::max(now, d.free_at);
+    d.free_at = s + duration;
+    d.busy_ns += duration;
+    if (start) *start = s;
+    Time arrival = d.free_at + params_.latency_ns;
+    if (params_.jitter_ns > 0) arrival += static_cast<Time>(d.rng() % static_cast<std::uint64_t>(params_.jitter_ns + 1));
+    arrival = std::max(arrival, d.last_arrival);  // a serial line delivers in order
+    d.last_arrival = arrival;
+    return arrival;
+  }
 
   struct Direction {
     Time free_at = 0;        // the line is busy until then
@@ -72,6 +93,7 @@ class Link {
   Processor* end_[2];
   int port_[2];
   LinkParams params_;
+  Time ack_ns_;  // the acknowledgement's time on the line
   Direction dir_[2];
 };
 

@@ -23,6 +23,41 @@ std::uint64_t mix(std::uint64_t x) {
   x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
   return x ^ (x >> 31);
 }
+
+// A filled ellipse centred at (u, v) with semi-axes (ax, ay), anti-aliased by area: pixel
+// (i, j) covers [i - ½, i + ½] × [j - ½, j + ½] and takes grey × the fraction of it that
+// the ellipse covers, exact across each of 8 sub-rows (the ellipse's chord there,
+// clipped to the pixel). Only the ellipse's bounding box is visited: a ball's image is
+// a few dozen pixels of a 2880-pixel window.
+void draw_ellipse(cv::Mat& img, double u, double v, double ax, double ay, int grey) {
+  if (!(ax > 0 && ay > 0)) return;
+  constexpr int kSub = 8;
+  const int x0 = std::max(0, static_cast<int>(std::floor(u - ax + 0.5)));
+  const int x1 = std::min(img.cols - 1, static_cast<int>(std::ceil(u + ax - 0.5)));
+  const int y0 = std::max(0, static_cast<int>(std::floor(v - ay + 0.5)));
+  const int y1 = std::min(img.rows - 1, static_cast<int>(std::ceil(v + ay - 0.5)));
+  for (int y = y0; y <= y1; ++y) {
+    double lo[kSub], hi[kSub];  // the chord [lo, hi] of each sub-row
+    for (int k = 0; k < kSub; ++k) {
+      const double d = (y - 0.5 + (k + 0.5) / kSub - v) / ay;
+      const double half = d * d < 1 ? ax * std::sqrt(1 - d * d) : -1;
+      lo[k] = u - half;
+      hi[k] = u + half;
+    }
+    // Pixels inside every chord are wholly covered; only the edges need the sum.
+    const double inner_lo = *std::max_element(lo, lo + kSub), inner_hi = *std::min_element(hi, hi + kSub);
+    std::uint8_t* row = img.ptr<std::uint8_t>(y);
+    for (int x = x0; x <= x1; ++x) {
+      int value = grey;
+      if (x - 0.5 < inner_lo || x + 0.5 > inner_hi) {
+        double covered = 0;
+        for (int k = 0; k < kSub; ++k) covered += std::max(0.0, std::min(hi[k], x + 0.5) - std::max(lo[k], x - 0.5));
+        value = static_cast<int>(grey * covered / kSub + 0.5);
+      }
+      row[x] = static_cast<std::uint8_t>(std::max<int>(row[x], value));
+    }
+  }
+}
 }  // namespace
 
 Camera::Camera(const CameraParams& p) : p_(p) {
@@ -84,17 +119,10 @@ std::shared_ptr<const cv::Mat> Camera::noise() const {
 void Camera::draw(cv::Mat& img, const Vec3& ball, double radius, std::uint64_t seed, cv::Point offset) const {
   const Vec3 c = r_.transpose() * (ball - p_.position_m);
   if (c.z() > 1e-9) {
-    constexpr int kShift = 8;  // sub-pixel precision of OpenCV's fixed-point drawing
-    constexpr double kScale = 1 << kShift;
     const double u = cx_ + p_.fx_px * c.x() / c.z() - offset.x;
     const double v = cy_ + p_.fy_px * c.y() / c.z() - offset.y;
     // A sphere's image, to first order: an ellipse of semi-axes f r / z (fields: fy = fx/2).
-    const double ax = p_.fx_px * radius / c.z(), ay = p_.fy_px * radius / c.z();
-    if (u + ax >= -1 && v + ay >= -1 && u - ax <= img.cols && v - ay <= img.rows) {
-      cv::ellipse(img, cv::Point(static_cast<int>(std::lround(u * kScale)), static_cast<int>(std::lround(v * kScale))),
-                  cv::Size(static_cast<int>(std::lround(ax * kScale)), static_cast<int>(std::lround(ay * kScale))), 0, 0,
-                  360, cv::Scalar(p_.ball_grey), cv::FILLED, cv::LINE_AA, kShift);
-    }
+    draw_ellipse(img, u, v, p_.fx_px * radius / c.z(), p_.fy_px * radius / c.z(), p_.ball_grey);
   }
   const auto noise_image = noise();
   if (!noise_image) return;
