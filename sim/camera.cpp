@@ -90,11 +90,12 @@ bool Camera::in_field(const Pixel& px, double margin) const {
          px.y() <= p_.height_px - 1 - margin;
 }
 
-// Sensor noise: one Gaussian image of twice the field's size per camera, drawn once
-// (on first use, and shared by every Camera made from the same parameters); each field
-// reads it at an offset given by its seed. A pixel's noise thus depends only on (seed,
-// pixel), so a window has exactly the pixels of the whole field, and adding it costs a
-// vectorised add rather than a random draw per pixel.
+// Sensor noise: one Gaussian image of the field's size per camera, drawn once (on first
+// use, and shared by every Camera made from the same parameters); each field reads it
+// as a torus, shifted by an offset given by its seed. A pixel's noise thus depends only
+// on (seed, pixel), so a window has exactly the pixels of the whole field, and adding
+// it costs a vectorised add rather than a random draw per pixel. Kept in 8 bits (σ is
+// a few grey levels), the images of both cameras stay in the processor's cache.
 std::shared_ptr<const cv::Mat> Camera::noise() const {
   if (p_.pixel_noise <= 0) return nullptr;
   if (noise_) return noise_;
@@ -103,18 +104,29 @@ std::shared_ptr<const cv::Mat> Camera::noise() const {
   std::lock_guard lock(mutex);
   auto& slot = cache[{p_.name, p_.pixel_noise, p_.width_px, p_.height_px}];
   if (!slot) {
-    auto m = std::make_shared<cv::Mat>(2 * p_.height_px, 2 * p_.width_px, CV_16SC1);
+    auto m = std::make_shared<cv::Mat>(p_.height_px, p_.width_px, CV_8SC1);
     std::mt19937_64 rng(mix(std::hash<std::string>{}(p_.name)));
     std::normal_distribution<float> n(0.0f, static_cast<float>(p_.pixel_noise));
     for (int y = 0; y < m->rows; ++y) {
-      auto* row = m->ptr<std::int16_t>(y);
-      for (int x = 0; x < m->cols; ++x) row[x] = static_cast<std::int16_t>(std::lround(n(rng)));
+      auto* row = m->ptr<std::int8_t>(y);
+      for (int x = 0; x < m->cols; ++x) row[x] = static_cast<std::int8_t>(std::clamp(std::lround(n(rng)), -127l, 127l));
     }
     slot = m;
   }
   noise_ = slot;
   return noise_;
 }
+
+namespace {
+// row[i] = saturate(row[i] + noise[i]) for n pixels: a loop the compiler turns into
+// vector instructions (sim/CMakeLists.txt asks for them on this file).
+void add_noise(std::uint8_t* __restrict row, const std::int8_t* __restrict noise, int n) {
+  for (int x = 0; x < n; ++x) {
+    const std::int16_t v = static_cast<std::int16_t>(row[x] + noise[x]);
+    row[x] = static_cast<std::uint8_t>(std::clamp<std::int16_t>(v, 0, 255));
+  }
+}
+}  // namespace
 
 void Camera::draw(cv::Mat& img, const Vec3& ball, double radius, std::uint64_t seed, cv::Point offset) const {
   const Vec3 c = r_.transpose() * (ball - p_.position_m);
@@ -127,18 +139,17 @@ void Camera::draw(cv::Mat& img, const Vec3& ball, double radius, std::uint64_t s
   const auto noise_image = noise();
   if (!noise_image) return;
   const std::uint64_t h = mix(seed);
-  const int dx = static_cast<int>(h % static_cast<std::uint64_t>(p_.width_px)) + offset.x;
-  const int dy = static_cast<int>((h >> 32) % static_cast<std::uint64_t>(p_.height_px)) + offset.y;
-  const int rows = img.rows, cols = img.cols;  // locals: stores to bytes may alias members
-  for (int y = 0; y < rows; ++y) {
-    // Saturating add in 16 bits: a loop the compiler turns into vector instructions
-    // (sim/CMakeLists.txt asks for them on this file).
-    std::uint8_t* __restrict row = img.ptr<std::uint8_t>(y);
-    const std::int16_t* __restrict noise = noise_image->ptr<std::int16_t>(y + dy) + dx;
-    for (int x = 0; x < cols; ++x) {
-      const std::int16_t v = static_cast<std::int16_t>(row[x] + noise[x]);
-      row[x] = static_cast<std::uint8_t>(std::clamp<std::int16_t>(v, 0, 255));
-    }
+  const int w = p_.width_px, hgt = p_.height_px;
+  const int dx = static_cast<int>((h % static_cast<std::uint64_t>(w) + static_cast<std::uint64_t>(offset.x)) % static_cast<std::uint64_t>(w));
+  const int dy = static_cast<int>(((h >> 32) % static_cast<std::uint64_t>(hgt) + static_cast<std::uint64_t>(offset.y)) % static_cast<std::uint64_t>(hgt));
+  const int rows = img.rows, cols = img.cols;
+  for (int y = 0, ny = dy; y < rows; ++y, ny = ny + 1 == hgt ? 0 : ny + 1) {
+    // The image's row wraps at most once around the torus.
+    std::uint8_t* row = img.ptr<std::uint8_t>(y);
+    const std::int8_t* noise = noise_image->ptr<std::int8_t>(ny);
+    const int first = std::min(cols, w - dx);
+    add_noise(row, noise + dx, first);
+    if (first < cols) add_noise(row + first, noise, cols - first);
   }
 }
 

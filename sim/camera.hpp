@@ -52,7 +52,7 @@ class Camera {
   Mat3 r_;
   double cx_, cy_;
   std::shared_ptr<const cv::Mat> noise() const;
-  mutable std::shared_ptr<const cv::Mat> noise_;  // CV_16S, 2 height x 2 width, σ = pixel_noise
+  mutable std::shared_ptr<const cv::Mat> noise_;  // CV_8S, one field's size (a torus), σ = pixel_noise
 };
 
 /// A first-moment centroid of the pixels above a threshold.
