@@ -4,6 +4,7 @@ add_library(csp
   channel.cpp
   link.cpp
   trace.cpp
-  realtime.cpp)
+  realtime.cpp
+  threads.cpp)
 target_include_directories(csp PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(csp PUBLIC fmt::fmt Boost::headers Threads::Threads)

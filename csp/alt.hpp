@@ -122,8 +122,10 @@ struct TimerGuard final : detail::Guard<TimerGuard<F>> {
   struct Wake final : Event {
     AltState* alt = nullptr;
     int index = 0;
-    void fire(Kernel&) override {
-      if (!alt->woken) alt->force(index);
+    void fire(Kernel& k) override {
+      if (alt->woken) return;
+      alt->proc->count_wakeup(k.now() - at());
+      alt->force(index);
     }
   } wake;
 

@@ -7,9 +7,34 @@
 
 namespace csp {
 
+namespace {
+void wake_poisoned(Waiter& slot) {
+  if (!slot.proc) return;
+  const Waiter x = std::exchange(slot, {});
+  if (x.alt) {
+    if (!x.alt->woken) x.alt->force(x.guard, true);
+  } else {
+    x.proc->poisoned_wake_ = true;
+    detail::make_ready(x.proc);
+  }
+}
+}  // namespace
+
 void ChannelCore::poison() {
-  if (poisoned_) return;
-  poisoned_ = true;
+  if (poisoned_.exchange(true, std::memory_order_acq_rel)) return;
+  if (crosses_kernels()) {
+    // Each kernel wakes its own side's waiter and drops its own side's event.
+    reader_kernel_->post([this] {
+      reader_kernel_->cancel(&arrival_);
+      arrived_ = false;
+      wake_poisoned(reader_);
+    });
+    writer_kernel_->post([this] {
+      writer_kernel_->cancel(&ack_);
+      wake_poisoned(writer_);
+    });
+    return;
+  }
   slow_ = true;
   if (link_) {
     Kernel& k = link_->end(0).kernel();
@@ -17,16 +42,8 @@ void ChannelCore::poison() {
     k.cancel(&ack_);
     arrived_ = false;
   }
-  for (Waiter* w : {&reader_, &writer_}) {
-    if (!w->proc) continue;
-    const Waiter x = std::exchange(*w, {});
-    if (x.alt) {
-      if (!x.alt->woken) x.alt->force(x.guard, true);
-    } else {
-      x.proc->poisoned_wake_ = true;
-      detail::make_ready(x.proc);
-    }
-  }
+  wake_poisoned(reader_);
+  wake_poisoned(writer_);
 }
 
 void ChannelCore::enable_input(AltState* alt, void* slot, int guard) {
@@ -36,6 +53,12 @@ void ChannelCore::enable_input(AltState* alt, void* slot, int guard) {
 }
 
 void ChannelCore::enable_output(AltState* alt, void* value, int guard) {
+  if (crosses_kernels()) {
+    throw std::logic_error(fmt::format(
+        "ALT output on channel '{}': output guards need a channel within a processor, "
+        "and this one joins processors run by different threads",
+        name_));
+  }
   if (link_) {
     throw std::logic_error(fmt::format(
         "ALT output on channel '{}': output guards need a channel within a processor, "
@@ -68,7 +91,7 @@ int ChannelCore::writer_direction(const ProcessState& p) const {
     throw std::logic_error(fmt::format("write on channel '{}': writer on processor '{}' is at neither end of link {}",
                                        name_, p.processor_->name(), link_->label()));
   }
-  if (reader_.proc && link_->direction_from(*reader_.proc->processor_) == d) {
+  if (!crosses_kernels() && reader_.proc && link_->direction_from(*reader_.proc->processor_) == d) {
     throw std::logic_error(fmt::format("write on channel '{}': reader and writer are both on processor '{}'",
                                        name_, p.processor_->name()));
   }
@@ -77,6 +100,12 @@ int ChannelCore::writer_direction(const ProcessState& p) const {
 
 void ChannelCore::acknowledge() {
   arrived_ = false;
+  if (crosses_kernels()) {
+    const Time now = reader_kernel_->now();
+    const Time at = link_ ? link_->acknowledge(dir_, now) : now;
+    writer_kernel_->post([this, at] { writer_kernel_->schedule(&ack_, at); });
+    return;
+  }
   Kernel& k = link_->end(0).kernel();
   k.schedule(&ack_, link_->acknowledge(dir_, k.now()));
 }

@@ -7,10 +7,15 @@
 //     communication with that ALT, which then takes that guard ("forced" choice);
 //     an ALT that has already been woken leaves the newcomer waiting;
 //   - on a link, the writer always waits: the message is encoded, crosses the link,
-//     waits for the reader, and the writer resumes when the acknowledgement is back.
+//     waits for the reader, and the writer resumes when the acknowledgement is back;
+//   - across kernels (processors run by different threads, set_kernels()), the same:
+//     the message and its acknowledgement go by Kernel::post, timed by the link's
+//     model if there is a link (else at once). Each side's state (the waiting writer;
+//     the waiting reader and the arrived message) is touched only by its own kernel.
 // Misuse (two readers, or two writers) throws std::logic_error naming the channel.
 #pragma once
 
+#include <atomic>
 #include <coroutine>
 #include <cstdint>
 #include <optional>
@@ -65,15 +70,26 @@ class ChannelCore {
 
   const std::string& name() const { return name_; }
   Link* link() const { return link_; }
-  bool poisoned() const { return poisoned_; }
+  bool poisoned() const { return poisoned_.load(std::memory_order_acquire); }
+
+  /// The kernels of the writing and the reading end. When they differ the channel
+  /// crosses threads (see the top of this file); set before either end is used.
+  void set_kernels(Kernel* writer, Kernel* reader) {
+    if (writer == reader) return;
+    writer_kernel_ = writer;
+    reader_kernel_ = reader;
+    slow_ = true;
+  }
+  /// Whether the two ends are run by different kernels.
+  bool crosses_kernels() const { return reader_kernel_ != nullptr; }
 
   /// Poisons the channel: every waiting party and every later operation gets Poisoned.
   void poison();
 
   /// A reader would not have to wait (or would be told of poison).
-  bool input_ready() const { return poisoned_ || (link_ ? arrived_ : writer_.offered()); }
+  bool input_ready() const { return poisoned() || (link_ || crosses_kernels() ? arrived_ : writer_.offered()); }
   /// A writer would not have to wait (local channels only).
-  bool output_ready() const { return poisoned_ || reader_.offered(); }
+  bool output_ready() const { return poisoned() || reader_.offered(); }
 
   /// Enables an ALT input guard on this channel.
   void enable_input(AltState* alt, void* slot, int guard);
@@ -96,8 +112,10 @@ class ChannelCore {
   Link* link_;
   Waiter reader_;
   Waiter writer_;
-  bool poisoned_ = false;
-  bool slow_;  // poisoned_ or on a link: the rendezvous fast paths do not apply
+  std::atomic<bool> poisoned_{false};
+  bool slow_;  // poisoned_, on a link or across kernels: the rendezvous fast paths do not apply
+  Kernel* writer_kernel_ = nullptr;  // both set only when the ends are on different kernels
+  Kernel* reader_kernel_ = nullptr;
   // Link state: at most one message is on the link, since its writer waits for the ack.
   bool arrived_ = false;
   int dir_ = -1;
@@ -153,10 +171,10 @@ class Channel final : public ChannelCore {
     return try_read_slow(dst);
   }
   [[gnu::noinline]] bool try_read_slow(std::optional<T>& dst) {
-    if (poisoned_) throw Poisoned(name_);
+    if (poisoned()) throw Poisoned(name_);
     if (reader_.proc) misuse("read", "another process is already reading it");
-    if (link_) {
-      check_reader_end(detail::current());
+    if (link_ || crosses_kernels()) {
+      if (link_) check_reader_end(detail::current());
       if (!arrived_) return false;
       take(dst);
       return true;
@@ -190,9 +208,9 @@ class Channel final : public ChannelCore {
     return try_write_slow(v);
   }
   [[gnu::noinline]] bool try_write_slow(T& v) {
-    if (poisoned_) throw Poisoned(name_);
+    if (poisoned()) throw Poisoned(name_);
     if (writer_.proc) misuse("write", "another process is already writing it");
-    if (link_ || !reader_.offered()) return false;
+    if (link_ || crosses_kernels() || !reader_.offered()) return false;
     give(std::move(v));
     return true;
   }
@@ -202,12 +220,12 @@ class Channel final : public ChannelCore {
     writer_ = {&p, nullptr, &v, 0};
     p.wait_ = WaitKind::write;
     p.wait_object_ = this;
-    if (link_) send(p, v);
+    if (link_ || crosses_kernels()) send(p, v);
   }
 
   /// Takes the offered value; requires input_ready().
   void take(std::optional<T>& dst) {
-    if (poisoned_) throw Poisoned(name_);
+    if (poisoned()) throw Poisoned(name_);
     if (arrived_) {
       dst.emplace();
       decode(bytes_, *dst);
@@ -225,7 +243,7 @@ class Channel final : public ChannelCore {
   }
   /// Hands `v` to the waiting reader; requires output_ready().
   void give(T v) {
-    if (poisoned_) throw Poisoned(name_);
+    if (poisoned()) throw Poisoned(name_);
     Waiter r = std::exchange(reader_, {});
     static_cast<std::optional<T>*>(r.slot)->emplace(std::move(v));
     if (r.alt) r.alt->force(r.guard); else detail::make_ready(r.proc);
@@ -322,14 +340,20 @@ Out<T> Channel<T>::out() {
 
 template <class T>
 void Channel<T>::send(ProcessState& p, const T& v) {
-  const int d = writer_direction(p);
+  const int d = link_ ? writer_direction(p) : 0;
   bytes_.clear();
   Encoder enc(bytes_);
   enc(v);
   Kernel& k = kernel_of(p);
-  Time start = 0;
-  const Time arrival = link_->send(d, k.now(), bytes_.size(), &start);
+  Time start = k.now();
+  const Time arrival = link_ ? link_->send(d, k.now(), bytes_.size(), &start) : k.now();
   dir_ = d;
+  if (crosses_kernels()) {
+    // bytes_ and dir_ are not touched again on this side until the acknowledgement
+    // comes back: the post's lock orders them for the reader's thread.
+    reader_kernel_->post([this, arrival] { reader_kernel_->schedule(&arrival_, arrival); });
+    return;
+  }
   if (k.trace()) {
     flow_id_ = detail::next_flow_id(k);
     detail::trace_link_send(k, *link_, d, name_, bytes_.size(), start, arrival, flow_id_);

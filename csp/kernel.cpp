@@ -137,6 +137,12 @@ void on_finished(ProcessState* p) noexcept {
 
 }  // namespace detail
 
+void ProcessState::count_wakeup(std::int64_t late_ns) {
+  ++timed_wakeups_;
+  if (late_ns > detail::kLateWakeup) ++late_wakeups_;
+  worst_wakeup_late_ = std::max(worst_wakeup_late_, late_ns);
+}
+
 const std::string& ProcessState::name() const {
   if (name_.empty()) {
     if (join_) {
@@ -235,7 +241,10 @@ void SleepAwaiter::await_suspend(std::coroutine_handle<>) {
   p.processor_->kernel().schedule(this, until_);
 }
 
-void SleepAwaiter::fire(Kernel&) { make_ready(proc_); }
+void SleepAwaiter::fire(Kernel& k) {
+  proc_->count_wakeup(k.now() - until_);
+  make_ready(proc_);
+}
 
 bool ComputeAwaiter::await_ready() {
   const ProcessState& p = current();
@@ -488,7 +497,11 @@ void Kernel::drain_posts() {
 }
 
 Kernel::Stop Kernel::run_until(Time limit) {
+  const bool wall = clock_ != &virtual_clock_;
   for (;;) {
+    // On the wall clock time passes while processes run: keep the kernel's time fresh,
+    // so that what a process reads, and what it schedules, is stamped with the time now.
+    if (wall) now_ = std::max(now_, clock_->now());
     // pass 1 - run every ready process, high priority first.
     for (;;) {
       ProcessState* p = ready_[0].pop();
@@ -543,6 +556,16 @@ Kernel::Stop Kernel::run_until(Time limit) {
       throw ProcessFailed(failure_, failed_process_, failed_processor_);
     }
   }
+}
+
+std::vector<Kernel::ProcessTiming> Kernel::timing() const {
+  std::vector<ProcessTiming> out;
+  for (const ProcessState* p = live_head_; p; p = p->live_next_) {
+    if (p->timed_wakeups_ == 0) continue;
+    out.push_back({p->name(), p->processor_->name(), p->timed_wakeups_, p->late_wakeups_, p->worst_wakeup_late_});
+  }
+  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.process < b.process; });
+  return out;
 }
 
 // ---- tracing --------------------------------------------------------------------------

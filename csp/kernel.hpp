@@ -232,6 +232,15 @@ class Kernel {
   std::uint64_t trace_hash() const;
   Trace* trace() const { return trace_.get(); }
 
+  /// One live process's timed wake-ups (a deadline miss: served > detail::kLateWakeup late).
+  struct ProcessTiming {
+    std::string process, processor;
+    std::uint64_t wakeups = 0, late = 0;
+    Time worst_late_ns = 0;
+  };
+  /// Every live process that has had a timed wake-up, by name.
+  std::vector<ProcessTiming> timing() const;
+
   std::size_t live_processes() const { return live_count_; }
   std::uint64_t resumes() const { return resumes_; }
   /// Every blocked process with what it waits on, and the wait cycle if there is one.
@@ -317,6 +326,9 @@ class ComputeAwaiter final : public Event {
 };
 
 /// Wakes a process sleeping until a time.
+/// A timed wake-up served later than this after its time is a deadline miss.
+inline constexpr Time kLateWakeup = milliseconds(1);
+
 class SleepAwaiter final : public Event {
  public:
   explicit SleepAwaiter(Time until) : until_(until) {}

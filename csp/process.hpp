@@ -77,6 +77,12 @@ struct ProcessState {
   bool priority_set_ = false;           // set by Process::at(); else inherited
   WaitKind wait_ = WaitKind::none;
   bool poisoned_wake_ = false;          // woken by poison rather than by a partner
+  // Timed wake-ups (sleep_until, ALT timer guards): how many, how many were served
+  // later than kLateWakeup after their time, and the worst lateness (Kernel::timing()).
+  std::uint64_t timed_wakeups_ = 0;
+  std::uint64_t late_wakeups_ = 0;
+  std::int64_t worst_wakeup_late_ = 0;
+  void count_wakeup(std::int64_t late_ns);
 
   /// The name given at spawn or with Process::named(); else, for a PAR branch, its
   /// parent's name and its index ("main.2"); for a sequential call, its caller's.

@@ -26,6 +26,8 @@ class RealtimeClock final : public Clock {
  public:
   /// Time 0 is now. `late_ns`: lateness above this counts as an overrun.
   explicit RealtimeClock(Time late_ns = microseconds(500));
+  /// Time 0 is `epoch`: clocks that share it agree on every time (one per thread).
+  RealtimeClock(std::chrono::steady_clock::time_point epoch, Time late_ns);
 
   Time now() const override;
   Time wait_until(Time t) override;
@@ -33,6 +35,11 @@ class RealtimeClock final : public Clock {
 
   /// The event loop, for signal handling and the like (run only by this clock).
   boost::asio::io_context& io() { return io_; }
+
+  /// Before sleeping, watch for a wake-up for up to `ns` (0, the default: never). A
+  /// cross-thread message then costs no sleep and wake of the thread (tens of µs on a
+  /// virtual machine) but the CPU spins: for latency experiments, not the default.
+  void set_spin(Time ns) { spin_ns_ = ns; }
 
   std::uint64_t waits() const { return waits_; }
   std::uint64_t overruns() const { return overruns_; }
@@ -48,6 +55,12 @@ class RealtimeClock final : public Clock {
   std::uint64_t waits_ = 0;
   std::uint64_t overruns_ = 0;
   Time worst_late_ = 0;
+  bool slack_set_ = false;  // the timer slack is per thread: set by the thread that waits
+  // wake() wakes the io_context only while wait_until sleeps in it; a wake-up that
+  // comes while the kernel is busy just makes its next wait return at once.
+  std::atomic<bool> waiting_{false};
+  std::atomic<bool> woken_{false};
+  Time spin_ns_ = 0;
 };
 
 }  // namespace csp

@@ -64,6 +64,7 @@ Process plant_process(std::vector<Out<FieldScene>> fields, std::vector<Out<Joint
     }
     const csp::Time now = co_await csp::now();
     plant.advance_to(now_s(now), torque);
+    std::unique_lock lock(rec.mutex);
     for (; seen_impacts < plant.impacts().size(); ++seen_impacts) {
       rec.impacts.push_back(plant.impacts()[seen_impacts]);
       ++rec.run_impacts;
@@ -86,6 +87,7 @@ Process plant_process(std::vector<Out<FieldScene>> fields, std::vector<Out<Joint
       serve_at.reset();
       rising = false;
     }
+    lock.unlock();
     // ">=": on the wall clock a wake-up comes a little after the time asked for.
     if (now >= exposure) {
       // Both cameras expose together (synchronised); the field reaches a memory board
@@ -104,6 +106,7 @@ Process plant_process(std::vector<Out<FieldScene>> fields, std::vector<Out<Joint
     if (now >= tick) {
       for (int i = 0; i < 3; ++i) co_await joints[i].write({now_s(now), plant.arm().q[i], plant.arm().qd[i]});
       while (tick <= now) tick += kMs;  // behind the wall clock: skip, do not catch up
+      const std::lock_guard relock(rec.mutex);
       if (now_s(now) <= rec.trajectory_until_s && tick % (10 * kMs) == 0) rec.trajectory.emplace_back(now_s(now), ball.p);
       rec.last_t_s = now_s(now);
       if (rec.log_line && now_s(now) >= next_log) {
@@ -309,8 +312,10 @@ Process feedback(In<Reference> reference, In<Feedforward> feedforward, std::vect
   int count = 0;
   for (csp::Time next = co_await csp::now();; next += kMs) {
     co_await csp::sleep_until(next);
-    if (rec->loop_lateness_us.size() < 10'000'000) {
-      rec->loop_lateness_us.push_back(static_cast<float>(csp::seconds(co_await csp::now() - next) * 1e6));
+    const float late_us = static_cast<float>(csp::seconds(co_await csp::now() - next) * 1e6);
+    {
+      const std::lock_guard lock(rec->mutex);
+      if (rec->loop_lateness_us.size() < 10'000'000) rec->loop_lateness_us.push_back(late_us);
     }
     // Every input holds the newest value ("latest" buffers, §4.4): reads do not wait
     // once a first value has come.
@@ -347,17 +352,34 @@ Process actuator(In<TorqueCommand> command, In<JointSample> sensor, Out<JointSam
   const sim::ArmParams& arm = run->scenario.plant.arm;
   const double limit = arm.torque_limit_Nm[joint];
   bool tripped = false;
+  bool off = false;
   for (csp::Time next = co_await csp::now();; next += kMs) {
     co_await csp::sleep_until(next);
     const JointSample s = co_await sensor.read();  // the encoder's newest reading
     co_await state.write(s);
-    const TorqueCommand cmd = co_await command.read();  // the newest command
+    // The newest command. A poisoned command channel is the stop order (Ctrl-C): the
+    // actuator goes torque-off and stays so, still reporting its joint.
+    TorqueCommand cmd{};
+    if (!off) {
+      try {
+        cmd = co_await command.read();
+      } catch (const csp::Poisoned&) {
+        off = true;
+      }
+      if (off) {
+        const std::lock_guard lock(run->recorder.mutex);
+        ++run->recorder.actuators_off;
+      }
+    }
     const csp::Time now = co_await csp::now();
-    double tau = std::clamp(cmd.tau, -limit, limit);
+    double tau = off ? 0.0 : std::clamp(cmd.tau, -limit, limit);
     if (now_s(now) - cmd.t_s > watchdog_ms * 1e-3) tau = 0;  // watchdog: commands have stopped
     if ((s.q >= arm.joint_max_rad[joint] && tau > 0) || (s.q <= arm.joint_min_rad[joint] && tau < 0)) tau = 0;
     if (std::abs(s.qd) > arm.velocity_limit_rad_s[joint]) {
-      if (!tripped) ++run->recorder.interlock_trips;
+      if (!tripped) {
+        const std::lock_guard lock(run->recorder.mutex);
+        ++run->recorder.interlock_trips;
+      }
       tripped = true;
     } else if (std::abs(s.qd) < 0.8 * arm.velocity_limit_rad_s[joint]) {
       tripped = false;
@@ -375,10 +397,12 @@ Process logger(In<ControlLog> control, In<BallEstimate> estimate, JugglerRun* ru
   for (;;) {
     co_await csp::alt(csp::on(control,
                               [&](ControlLog c) {
+                                const std::lock_guard lock(rec.mutex);
                                 if (rec.controls.size() >= 2) rec.controls.erase(rec.controls.begin());
                                 rec.controls.push_back(c);
                               }),
                       csp::on(estimate, [&](BallEstimate e) {
+                        const std::lock_guard lock(rec.mutex);
                         rec.last_estimate = e;
                         ++rec.estimates;
                       }));

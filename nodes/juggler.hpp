@@ -9,6 +9,7 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <mutex>
 #include <vector>
 
 #include "csp/csp.hpp"
@@ -47,6 +48,9 @@ struct Apex {
 /// What a run records: the simulator's ground truth (probes of the plant, not messages
 /// of the network) and the network's own view, as the logger on the UI node gets it.
 struct Recorder {
+  // Processes on different threads (real time) write here, and the status line reads:
+  // every access holds this lock.
+  mutable std::mutex mutex;
   // Ground truth.
   std::vector<sim::Impact> impacts;
   std::vector<Apex> apexes;
@@ -61,6 +65,7 @@ struct Recorder {
   std::vector<ControlLog> controls;
   std::uint64_t estimates = 0;
   std::uint64_t interlock_trips = 0;
+  std::uint32_t actuators_off = 0;         // actuators gone torque-off on the stop order
   // The 1 kHz feedback loop's lateness at each wake-up, µs (how late after its period).
   std::vector<float> loop_lateness_us;
   // The CSV log (time, ball, estimate, q, q_d, torques, impacts), when asked for.

@@ -7,6 +7,7 @@
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <chrono>
 #include <coroutine>
 #include <exception>
@@ -15,6 +16,7 @@
 
 #include "commstime.hpp"
 #include "csp/csp.hpp"
+#include "csp/threads.hpp"
 #include "sim/camera.hpp"
 #include "sim/kinematics.hpp"
 #include "sim/plant.hpp"
@@ -231,6 +233,49 @@ void BM_RenderField(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(cam.render_field(sim::Vec3(0.5, 0.02, 0.4), p.ball.radius_m, ++seed));
 }
 BENCHMARK(BM_RenderField)->Unit(benchmark::kMicrosecond);
+
+// ---- real time (issue 5) ----------------------------------------------------------------
+
+// A channel round trip between two processors on different threads: "ping" on one
+// kernel writes to "pong" on another, which writes back. Each leg is a synchronous
+// channel across threads (message and acknowledgement by Kernel::post), on the wall
+// clock. Reports the median and 99th percentile of 20,000 round trips.
+// Arg: how long each thread watches for a wake-up before it sleeps, µs (0: it sleeps
+// at once, the default in `patchpanel run`).
+void BM_CrossThreadRoundTrip(benchmark::State& state) {
+  constexpr int kTrips = 20'000;
+  const csp::Time spin = csp::microseconds(state.range(0));
+  for (auto _ : state) {
+    csp::Kernel a, b;
+    csp::Processor& pa = a.add_processor("ping");
+    csp::Processor& pb = b.add_processor("pong");
+    csp::Channel<int> there("there"), back("back");
+    there.set_kernels(&a, &b);
+    back.set_kernels(&b, &a);
+    std::vector<csp::Time> trips;
+    trips.reserve(kTrips);
+    a.spawn(pa, [](csp::Out<int> out, csp::In<int> in, std::vector<csp::Time>* t) -> Process {
+      for (int i = 0; i < kTrips; ++i) {
+        const csp::Time t0 = co_await csp::now();
+        co_await out.write(i);
+        (void)co_await in.read();
+        t->push_back(co_await csp::now() - t0);
+      }
+    }(there.out(), back.in(), &trips).at(csp::Priority::high));  // high: TIMER ticks of 1 µs
+    b.spawn(pb, [](csp::In<int> in, csp::Out<int> out) -> Process {
+      for (int i = 0; i < kTrips; ++i) co_await out.write(co_await in.read());
+    }(there.in(), back.out()).at(csp::Priority::high));
+    csp::KernelThreads threads({&a, &b});
+    threads.clock(0).set_spin(spin);
+    threads.clock(1).set_spin(spin);
+    threads.start(csp::kNever);
+    threads.join();
+    std::sort(trips.begin(), trips.end());
+    state.counters["median_us"] = static_cast<double>(trips[trips.size() / 2]) * 1e-3;
+    state.counters["p99_us"] = static_cast<double>(trips[trips.size() * 99 / 100]) * 1e-3;
+  }
+}
+BENCHMARK(BM_CrossThreadRoundTrip)->Arg(0)->Arg(200)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 }  // namespace
 

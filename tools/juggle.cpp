@@ -16,10 +16,13 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <random>
+#include <thread>
 #include <stdexcept>
 
 #include "csp/realtime.hpp"
+#include "csp/threads.hpp"
 #include "nodes/juggler.hpp"
 #include "topology/topology.hpp"
 
@@ -126,50 +129,94 @@ int run(const RunOptions& o) {
     log << "t_s,ball_x,ball_y,ball_z,est_x,est_y,est_z,q1,q2,q3,qref1,qref2,qref3,tau1,tau2,tau3,impacts\n";
     run->recorder.log_line = [&](const std::string& line) { log << line << '\n'; };
   }
-  csp::Kernel k(o.seed);
-  topology::Network net(k, topo, registry, run.get());
-  if (!o.trace_path.empty()) k.trace_to(o.trace_path);
-  // SIGINT and SIGTERM end the run cleanly: the kernel stops at its next wake-up, and
-  // the summary, log and trace are written as for a run that reached its duration.
-  std::unique_ptr<csp::RealtimeClock> wall_clock;
-  std::unique_ptr<boost::asio::signal_set> signals;
-  bool interrupted = false;
-  if (o.clock == "realtime") {
-    wall_clock = std::make_unique<csp::RealtimeClock>();
-    signals = std::make_unique<boost::asio::signal_set>(wall_clock->io(), SIGINT, SIGTERM);
-    signals->async_wait([&](const boost::system::error_code& ec, int) {
-      if (ec) return;
-      interrupted = true;
-      k.request_stop();
-    });
-    k.set_clock(wall_clock.get());
-  } else {
-    g_kernel = &k;
-    std::signal(SIGINT, on_signal);
-    std::signal(SIGTERM, on_signal);
+  // One kernel in virtual time; in real time one per thread, each processor on the
+  // kernel of its thread (a pool of --threads; 0: a thread for every processor).
+  const bool realtime = o.clock == "realtime";
+  const std::size_t n_kernels =
+      realtime ? (o.threads == 0 ? topo.processors.size() : std::min<std::size_t>(o.threads, topo.processors.size())) : 1;
+  if (n_kernels > 1 && !o.trace_path.empty()) {
+    fmt::print(stderr, "patchpanel: --trace: a trace needs one thread; add --threads 1\n");
+    return 2;
   }
+  std::vector<std::unique_ptr<csp::Kernel>> kernels;
+  for (std::size_t i = 0; i < n_kernels; ++i) kernels.push_back(std::make_unique<csp::Kernel>(o.seed));
+  std::map<std::string, csp::Kernel*> kernel_of;
+  for (std::size_t i = 0; i < topo.processors.size(); ++i) kernel_of[topo.processors[i].id] = kernels[i % n_kernels].get();
+  topology::Network net([&](const std::string& id) -> csp::Kernel& { return *kernel_of.at(id); }, topo, registry, run.get());
+  csp::Kernel& k = *kernels.front();
+  if (!o.trace_path.empty()) k.trace_to(o.trace_path);
+  std::unique_ptr<csp::KernelThreads> threads;
+  if (realtime) {
+    std::vector<csp::Kernel*> ks;
+    for (auto& x : kernels) ks.push_back(x.get());
+    threads = std::make_unique<csp::KernelThreads>(std::move(ks));
+    for (std::size_t i = 0; i < threads->size(); ++i) threads->clock(i).set_spin(csp::round_ns(o.spin_us * 1e3));
+  }
+  // SIGINT and SIGTERM end the run cleanly: the actuators are told to stop (their
+  // command channels are poisoned) and go torque-off; the network runs on for
+  // kStopGrace so that they do, then stops; summary, log and trace are written as
+  // for a run that reached its duration.
+  bool interrupted = false;
+  g_interrupted = 0;
+  g_kernel = realtime ? nullptr : &k;
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  constexpr double kStopGrace = 0.02;
+  auto order_torque_off = [&] {
+    for (const auto& p : topo.processes) {
+      if (p.type != "actuator") continue;
+      csp::ChannelCore* command = net.port(p.name, "command");
+      if (command) net.kernel_of_process(p.name).post([command] { command->poison(); });
+    }
+  };
+  auto now_s = [&] { return csp::seconds(threads ? threads->now() : k.now()); };
 
   const auto start = std::chrono::steady_clock::now();
   auto wall = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
   const bool tty = isatty(2);
   double last_print = 0;
   const sim::Vec3 target = run->scenario.plant.target_apex_m;
-  const double chunk_s = std::min(wall_clock ? 0.1 : 1.0, o.duration_s);
+  auto status = [&](double t) {
+    const std::lock_guard lock(run->recorder.mutex);
+    const ApexStats s = apex_stats(run->recorder, target);
+    fmt::print(stderr, "{}t = {:.0f} / {:.0f} s: {} impacts, {} drops, longest run {}, apex error {:.1f} cm rms, {:.0f}x real time{}",
+               tty ? "\r" : "", t, o.duration_s, run->recorder.impacts.size(), run->recorder.drops,
+               run->recorder.longest_run_impacts, s.height_rms * 100, t / std::max(1e-9, wall()), tty ? "  " : "\n");
+  };
   double t_end = o.duration_s;
-  for (double t = chunk_s;; t = std::min(o.duration_s, t + chunk_s)) {
-    if (k.run_until(csp::from_seconds(t)) == csp::Kernel::Stop::stopped || g_interrupted) {
-      interrupted = true;
-      t_end = csp::seconds(k.now());
-      break;
+  if (threads) {
+    threads->start(csp::from_seconds(o.duration_s));
+    while (threads->running()) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      if (g_interrupted && !interrupted) {
+        interrupted = true;
+        order_torque_off();
+        std::this_thread::sleep_for(std::chrono::duration<double>(kStopGrace));
+        threads->request_stop();
+      }
+      if (o.progress && wall() - last_print > 1) {
+        last_print = wall();
+        status(now_s());
+      }
     }
-    if (o.progress && (wall() - last_print > 2 || t >= o.duration_s)) {
-      last_print = wall();
-      const ApexStats s = apex_stats(run->recorder, target);
-      fmt::print(stderr, "{}t = {:.0f} / {:.0f} s: {} impacts, {} drops, longest run {}, apex error {:.1f} cm rms, {:.0f}x real time{}",
-                 tty ? "\r" : "", t, o.duration_s, run->recorder.impacts.size(), run->recorder.drops,
-                 run->recorder.longest_run_impacts, s.height_rms * 100, t / std::max(1e-9, wall()), tty ? "  " : "\n");
+    threads->join();
+    t_end = std::min(o.duration_s, now_s());
+  } else {
+    const double chunk_s = std::min(1.0, o.duration_s);
+    for (double t = chunk_s;; t = std::min(o.duration_s, t + chunk_s)) {
+      if (k.run_until(csp::from_seconds(t)) == csp::Kernel::Stop::stopped || g_interrupted) {
+        interrupted = true;
+        order_torque_off();
+        k.run_until(k.now() + csp::from_seconds(kStopGrace));
+        t_end = now_s();
+        break;
+      }
+      if (o.progress && (wall() - last_print > 2 || t >= o.duration_s)) {
+        last_print = wall();
+        status(t);
+      }
+      if (t >= o.duration_s) break;
     }
-    if (t >= o.duration_s) break;
   }
   if (o.progress && tty) fmt::print(stderr, "\n");
   g_kernel = nullptr;
@@ -200,10 +247,15 @@ int run(const RunOptions& o) {
   j["predictor"] = !o.predictor_off;
   j["interlock_trips"] = r.interlock_trips;
   j["estimates"] = r.estimates;
+  j["actuators_torque_off"] = r.actuators_off;
+  j["threads"] = n_kernels;
+  j["spin_us"] = o.spin_us;
   nlohmann::ordered_json load;
-  for (const auto& p : k.processors()) {
-    load[p->name()] = static_cast<double>(p->busy_ns(csp::Priority::high) + p->busy_ns(csp::Priority::low)) /
-                      static_cast<double>(std::max<csp::Time>(1, k.now()));
+  for (const auto& p : topo.processors) {
+    const csp::Kernel& pk = *kernel_of.at(p.id);
+    const csp::Processor& cpu = pk.processor(p.id);
+    load[p.id] = static_cast<double>(cpu.busy_ns(csp::Priority::high) + cpu.busy_ns(csp::Priority::low)) /
+                 static_cast<double>(std::max<csp::Time>(1, pk.now()));
   }
   j["processor_load"] = load;
   // Timing: the 1 kHz feedback loop's lateness after each period.
@@ -218,10 +270,20 @@ int run(const RunOptions& o) {
     timing["feedback_loop_deadline_misses"] = std::count_if(late.begin(), late.end(), [](float x) { return x > 1000; });
     timing["cpu_seconds"] = cpu_s;
     timing["cpu_fraction_of_one_core"] = cpu_s / wall_s;
-    if (wall_clock) {
-      timing["clock_overruns"] = wall_clock->overruns();
-      timing["clock_worst_lateness_us"] = static_cast<double>(wall_clock->worst_lateness_ns()) * 1e-3;
+    if (threads) {
+      timing["clock_overruns"] = threads->overruns();
+      timing["clock_worst_lateness_us"] = static_cast<double>(threads->worst_lateness_ns()) * 1e-3;
     }
+    // Per process: timed wake-ups served more than 1 ms after their time.
+    nlohmann::ordered_json misses;
+    for (const auto& x : kernels) {
+      for (const auto& pt : x->timing()) {
+        misses[pt.process] = {{"wakeups", pt.wakeups},
+                              {"deadline_misses", pt.late},
+                              {"worst_lateness_us", static_cast<double>(pt.worst_late_ns) * 1e-3}};
+      }
+    }
+    timing["processes"] = misses;
     j["timing"] = timing;
   }
   const std::string summary = j.dump(2);

@@ -19,6 +19,8 @@ struct RunOptions {
   std::string figure_path;
   bool progress = true;
   bool predictor_off = false;
+  double spin_us = 0;        // real time: watch for a message this long before sleeping
+  std::size_t threads = 1;  // real time: kernels (threads) to spread processors over; 0: one per processor
   std::vector<std::array<double, 4>> impulses;  // t_s, dv x, y, z
 };
 

@@ -28,6 +28,16 @@ int main(int argc, char** argv) {
   run->add_option("--clock", ro.clock, "virtual (as fast as it goes) or realtime (the wall clock); distributed is not built yet")
       ->capture_default_str()
       ->check(CLI::IsMember({"virtual", "realtime"}));
+  run->add_option("--spin-us", ro.spin_us,
+                  "real time: each thread watches this long for a message before it sleeps (lower latency "
+                  "between threads, more CPU)")
+      ->check(CLI::Range(0, 100000))
+      ->capture_default_str();
+  run->add_option("--threads", ro.threads,
+                  "real time: threads to run the processors on, processor i of the file on thread i mod N; "
+                  "0: one thread per processor")
+      ->check(CLI::Range(0, 256))
+      ->capture_default_str();
   run->add_option("--duration", ro.duration_s, "seconds of simulated time")->check(CLI::Range(0.001, 1e7))->capture_default_str();
   run->add_option("--seed", ro.seed, "seed of every random stream (noise, paddle, jitter)")->capture_default_str();
   run->add_option("--trace", ro.trace_path, "write a Chrome trace-event JSON file (large: use short runs)");

@@ -342,11 +342,29 @@ bool Context::flag(const std::string& key, bool fallback) const {
   return *v;
 }
 
-Network::Network(csp::Kernel& k, const Topology& t, const Registry& r, void* user) {
-  for (const auto& p : t.processors) k.add_processor(p.id, kind_of(p.kind));
+Network::Network(csp::Kernel& k, const Topology& t, const Registry& r, void* user)
+    : Network([&k](const std::string&) -> csp::Kernel& { return k; }, t, r, user) {}
+
+csp::ChannelCore* Network::port(const std::string& process, const std::string& port) const {
+  auto it = ports_.find({process, port});
+  return it == ports_.end() ? nullptr : it->second;
+}
+
+csp::Kernel& Network::kernel_of_process(const std::string& process) const { return *process_kernel_.at(process); }
+
+Network::Network(const std::function<csp::Kernel&(const std::string&)>& kernel_of, const Topology& t,
+                 const Registry& r, void* user) {
+  std::map<std::string, csp::Kernel*> kernels;
+  for (const auto& p : t.processors) {
+    csp::Kernel& k = kernel_of(p.id);
+    kernels[p.id] = &k;
+    k.add_processor(p.id, kind_of(p.kind));
+  }
+  auto processor = [&](const std::string& id) -> csp::Processor& { return kernels.at(id)->processor(id); };
   std::map<std::pair<std::string, std::string>, csp::Link*> between;
   for (const auto& l : t.links) {
-    csp::Link& link = k.connect(k.processor(l.a), l.port_a, k.processor(l.b), l.port_b, l.params);
+    // A link between kernels belongs to the first; each direction is used by one side only.
+    csp::Link& link = kernels.at(l.a)->connect(processor(l.a), l.port_a, processor(l.b), l.port_b, l.params);
     between.try_emplace({l.a, l.b}, &link);
     between.try_emplace({l.b, l.a}, &link);
   }
@@ -404,8 +422,12 @@ Network::Network(csp::Kernel& k, const Topology& t, const Registry& r, void* use
       }
       channels_.push_back(m.make_channel(i == 0 ? name : fmt::format("{}#{}", name, i), link));
       csp::ChannelCore* ch = channels_.back().get();
+      const std::string& writer = hops[i];
+      const std::string& reader = hops.size() > 1 ? hops[i + 1] : to.processor;
+      ch->set_kernels(kernels.at(writer), kernels.at(reader));
       if (last) {  // a store-and-forward hop on processor hops[i]
-        k.spawn(k.processor(hops[i]), m.forward(last, ch).at(csp::Priority::high), fmt::format("forward {} on {}", name, hops[i]));
+        kernels.at(hops[i])->spawn(processor(hops[i]), m.forward(last, ch).at(csp::Priority::high),
+                                   fmt::format("forward {} on {}", name, hops[i]));
         ++processes_;
       }
       if (!first) first = ch;
@@ -418,16 +440,20 @@ Network::Network(csp::Kernel& k, const Topology& t, const Registry& r, void* use
       csp::Process b = c.buffer == ChannelSpec::Buffer::overwrite ? m.overwrite(last, out)
                        : c.buffer == ChannelSpec::Buffer::latest  ? m.latest(last, out)
                                                                   : m.fifo(last, out, c.capacity);
-      k.spawn(k.processor(to.processor), std::move(b).at(csp::Priority::high), fmt::format("buffer {}", name));
+      kernels.at(to.processor)->spawn(processor(to.processor), std::move(b).at(csp::Priority::high), fmt::format("buffer {}", name));
       ++processes_;
       last = out;
     }
     contexts[c.from_process].ports_[c.from_port] = first;
     contexts[c.to_process].ports_[c.to_port] = last;
+    ports_[{c.from_process, c.from_port}] = first;
+    ports_[{c.to_process, c.to_port}] = last;
   }
   for (const auto& p : t.processes) {
     Context& c = contexts[p.name];
-    k.spawn(k.processor(p.processor), r.find(p.type)->make(c).at(p.priority), p.name);
+    csp::Kernel& k = *kernels.at(p.processor);
+    k.spawn(processor(p.processor), r.find(p.type)->make(c).at(p.priority), p.name);
+    process_kernel_[p.name] = &k;
     ++processes_;
   }
 }
