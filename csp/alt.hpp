@@ -86,7 +86,7 @@ struct InputGuard final : detail::Guard<InputGuard<T, F>> {
   void enable(AltState* alt, int i, Kernel&, const ProcessState&) override {
     ch->enable_input(alt, &slot, i);
   }
-  void disable(AltState* alt, Kernel&) override { ch->disable(alt); }
+  void disable(AltState* alt, Kernel&) override { ch->disable_input(alt); }
   void run_body() override { detail::call_body(body, std::move(*slot)); }
   std::string describe() const override { return "input '" + ch->name() + "'"; }
   const ChannelCore* channel() const override { return ch; }
@@ -106,7 +106,7 @@ struct OutputGuard final : detail::Guard<OutputGuard<T, F>> {
   void enable(AltState* alt, int i, Kernel&, const ProcessState&) override {
     ch->enable_output(alt, &value, i);
   }
-  void disable(AltState* alt, Kernel&) override { ch->disable(alt); }
+  void disable(AltState* alt, Kernel&) override { ch->disable_output(alt); }
   void run_body() override { detail::call_body(body); }
   std::string describe() const override { return "output '" + ch->name() + "'"; }
   const ChannelCore* channel() const override { return ch; }

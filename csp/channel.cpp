@@ -79,7 +79,7 @@ void ChannelCore::check_reader_end(const ProcessState& p) const {
     throw std::logic_error(fmt::format("read on channel '{}': reader on processor '{}' is at neither end of link {}",
                                        name_, p.processor_->name(), link_->label()));
   }
-  if (dir_ >= 0 && d == dir_) {
+  if (!crosses_kernels() && dir_ >= 0 && d == dir_) {
     throw std::logic_error(fmt::format("read on channel '{}': reader and writer are both on processor '{}'",
                                        name_, p.processor_->name()));
   }

@@ -95,9 +95,13 @@ class ChannelCore {
   void enable_input(AltState* alt, void* slot, int guard);
   /// Enables an ALT output guard on this channel.
   void enable_output(AltState* alt, void* value, int guard);
-  /// Withdraws the ALT from this channel if it is still registered.
-  void disable(const AltState* alt) {
+  /// Withdraws the ALT's input guard from this channel if it is still registered
+  /// (the reader's side only: across kernels the writer's side is another thread's).
+  void disable_input(const AltState* alt) {
     if (reader_.alt == alt) reader_ = {};
+  }
+  /// Withdraws the ALT's output guard from this channel if it is still registered.
+  void disable_output(const AltState* alt) {
     if (writer_.alt == alt) writer_ = {};
   }
 

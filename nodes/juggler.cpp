@@ -357,19 +357,13 @@ Process actuator(In<TorqueCommand> command, In<JointSample> sensor, Out<JointSam
     co_await csp::sleep_until(next);
     const JointSample s = co_await sensor.read();  // the encoder's newest reading
     co_await state.write(s);
-    // The newest command. A poisoned command channel is the stop order (Ctrl-C): the
-    // actuator goes torque-off and stays so, still reporting its joint.
-    TorqueCommand cmd{};
-    if (!off) {
-      try {
-        cmd = co_await command.read();
-      } catch (const csp::Poisoned&) {
-        off = true;
-      }
-      if (off) {
-        const std::lock_guard lock(run->recorder.mutex);
-        ++run->recorder.actuators_off;
-      }
+    const TorqueCommand cmd = co_await command.read();  // the newest command
+    // The emergency stop line (Ctrl-C on the user interface): the actuator goes
+    // torque-off and stays so, still reporting its joint.
+    if (!off && run->emergency_stop.load(std::memory_order_acquire)) {
+      off = true;
+      const std::lock_guard lock(run->recorder.mutex);
+      ++run->recorder.actuators_off;
     }
     const csp::Time now = co_await csp::now();
     double tau = off ? 0.0 : std::clamp(cmd.tau, -limit, limit);

@@ -9,6 +9,7 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <atomic>
 #include <mutex>
 #include <vector>
 
@@ -77,6 +78,9 @@ struct Recorder {
 struct JugglerRun {
   Scenario scenario;
   Recorder recorder;
+  // The actuators' emergency stop line, wired to every actuator node as in hardware:
+  // once set (from any thread) each actuator goes torque-off at its next period.
+  std::atomic<bool> emergency_stop{false};
 };
 
 /// Adds every juggler process type to `r`.

@@ -14,7 +14,8 @@ add_executable(csp_tests
   csp/trace_test.cpp
   csp/codec_test.cpp
   csp/spawn_test.cpp
-  csp/realtime_test.cpp)
+  csp/realtime_test.cpp
+  csp/threads_test.cpp)
 target_link_libraries(csp_tests PRIVATE csp doctest::doctest)
 doctest_discover_tests(csp_tests TEST_PREFIX "csp/")
 
@@ -43,5 +44,7 @@ add_executable(nodes_tests main.cpp nodes/algorithms_test.cpp nodes/processes_te
 target_link_libraries(nodes_tests PRIVATE nodes doctest::doctest)
 target_compile_definitions(nodes_tests PRIVATE PATCHPANEL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 doctest_discover_tests(nodes_tests TEST_PREFIX "nodes/")
-add_test(NAME "tools/SIGINT stops a real-time run cleanly, with its summary written"
-  COMMAND sh -c "rm -f sigint.json; $<TARGET_FILE:patchpanel> run ${PROJECT_SOURCE_DIR}/topology/yale_juggler.toml --clock realtime --duration 60 --quiet --summary-json sigint.json & pid=$!; sleep 3; kill -INT $pid; wait $pid; st=$?; [ $st -eq 0 ] && grep -q '\"interrupted\": true' sigint.json")
+add_test(NAME "tools/SIGINT stops a real-time run cleanly: actuators torque-off, summary written"
+  COMMAND sh -c "rm -f sigint.json; $<TARGET_FILE:patchpanel> run ${PROJECT_SOURCE_DIR}/topology/yale_juggler.toml --clock realtime --duration 60 --quiet --summary-json sigint.json & pid=$!; sleep 3; kill -INT $pid; wait $pid; st=$?; [ $st -eq 0 ] && grep -q '\"interrupted\": true' sigint.json && grep -q '\"actuators_torque_off\": 3' sigint.json")
+add_test(NAME "tools/SIGTERM stops a real-time run on a thread per processor: actuators torque-off"
+  COMMAND sh -c "rm -f sigterm.json; $<TARGET_FILE:patchpanel> run ${PROJECT_SOURCE_DIR}/topology/yale_juggler.toml --clock realtime --threads 0 --duration 60 --quiet --summary-json sigterm.json & pid=$!; sleep 3; kill -TERM $pid; wait $pid; st=$?; [ $st -eq 0 ] && grep -q '\"threads\": 13' sigterm.json && grep -q '\"actuators_torque_off\": 3' sigterm.json")

@@ -152,23 +152,16 @@ int run(const RunOptions& o) {
     threads = std::make_unique<csp::KernelThreads>(std::move(ks));
     for (std::size_t i = 0; i < threads->size(); ++i) threads->clock(i).set_spin(csp::round_ns(o.spin_us * 1e3));
   }
-  // SIGINT and SIGTERM end the run cleanly: the actuators are told to stop (their
-  // command channels are poisoned) and go torque-off; the network runs on for
-  // kStopGrace so that they do, then stops; summary, log and trace are written as
-  // for a run that reached its duration.
+  // SIGINT and SIGTERM end the run cleanly: the emergency stop line is set, the
+  // network runs on for kStopGrace so that every actuator goes torque-off, then stops;
+  // summary, log and trace are written as for a run that reached its duration.
   bool interrupted = false;
   g_interrupted = 0;
   g_kernel = realtime ? nullptr : &k;
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   constexpr double kStopGrace = 0.02;
-  auto order_torque_off = [&] {
-    for (const auto& p : topo.processes) {
-      if (p.type != "actuator") continue;
-      csp::ChannelCore* command = net.port(p.name, "command");
-      if (command) net.kernel_of_process(p.name).post([command] { command->poison(); });
-    }
-  };
+  auto order_torque_off = [&] { run->emergency_stop.store(true, std::memory_order_release); };
   auto now_s = [&] { return csp::seconds(threads ? threads->now() : k.now()); };
 
   const auto start = std::chrono::steady_clock::now();

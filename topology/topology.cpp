@@ -345,13 +345,6 @@ bool Context::flag(const std::string& key, bool fallback) const {
 Network::Network(csp::Kernel& k, const Topology& t, const Registry& r, void* user)
     : Network([&k](const std::string&) -> csp::Kernel& { return k; }, t, r, user) {}
 
-csp::ChannelCore* Network::port(const std::string& process, const std::string& port) const {
-  auto it = ports_.find({process, port});
-  return it == ports_.end() ? nullptr : it->second;
-}
-
-csp::Kernel& Network::kernel_of_process(const std::string& process) const { return *process_kernel_.at(process); }
-
 Network::Network(const std::function<csp::Kernel&(const std::string&)>& kernel_of, const Topology& t,
                  const Registry& r, void* user) {
   std::map<std::string, csp::Kernel*> kernels;
@@ -446,14 +439,11 @@ Network::Network(const std::function<csp::Kernel&(const std::string&)>& kernel_o
     }
     contexts[c.from_process].ports_[c.from_port] = first;
     contexts[c.to_process].ports_[c.to_port] = last;
-    ports_[{c.from_process, c.from_port}] = first;
-    ports_[{c.to_process, c.to_port}] = last;
   }
   for (const auto& p : t.processes) {
     Context& c = contexts[p.name];
     csp::Kernel& k = *kernels.at(p.processor);
     k.spawn(processor(p.processor), r.find(p.type)->make(c).at(p.priority), p.name);
-    process_kernel_[p.name] = &k;
     ++processes_;
   }
 }

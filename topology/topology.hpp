@@ -175,10 +175,7 @@ class Network {
   /// Channels between processors of different kernels cross threads.
   Network(const std::function<csp::Kernel&(const std::string&)>& kernel_of, const Topology& t, const Registry& r,
           void* user);
-  /// The channel a process's port is wired to, at that process's end (nullptr if none).
-  csp::ChannelCore* port(const std::string& process, const std::string& port) const;
-  /// The kernel that runs `process`.
-  csp::Kernel& kernel_of_process(const std::string& process) const;
+
   /// Channels created, including forwarding hops and buffers.
   std::size_t channel_count() const { return channels_.size(); }
   /// Processes started, including forwarders and buffers.
@@ -187,8 +184,6 @@ class Network {
  private:
   std::vector<std::unique_ptr<csp::ChannelCore>> channels_;
   std::size_t processes_ = 0;
-  std::map<std::pair<std::string, std::string>, csp::ChannelCore*> ports_;
-  std::map<std::string, csp::Kernel*> process_kernel_;
 };
 
 /// A one-paragraph summary of a topology (for `patchpanel topo`).

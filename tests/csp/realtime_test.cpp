@@ -14,6 +14,7 @@ using csp::Process;
 
 TEST_CASE("on the wall clock a sleeping process wakes no earlier than asked") {
   test::Net n;
+  const auto start = std::chrono::steady_clock::now();  // before the clock: its time 0
   csp::RealtimeClock clock;
   n.k.set_clock(&clock);
   csp::Time woke = -1;
@@ -21,7 +22,6 @@ TEST_CASE("on the wall clock a sleeping process wakes no earlier than asked") {
     co_await csp::sleep_until(csp::milliseconds(20));
     woke = co_await csp::now();
   };
-  const auto start = std::chrono::steady_clock::now();
   n.k.spawn(n.p, sleeper());
   CHECK(n.k.run() == csp::Kernel::Stop::completed);
   const auto elapsed = std::chrono::steady_clock::now() - start;

@@ -2,6 +2,9 @@
 
 #include <doctest/doctest.h>
 
+#include <map>
+
+#include "csp/threads.hpp"
 #include "topology/topology.hpp"
 
 namespace {
@@ -43,4 +46,30 @@ TEST_CASE("a short closed-loop run keeps juggling near its target apex") {
   }
   CHECK(worst < 0.05);
   CHECK(r.estimates > 1000);  // the vision pipeline delivered ~60 estimates a second
+}
+
+TEST_CASE("on the wall clock the network juggles with every processor on a thread of its own") {
+  // Real time, 3 s: the same topology, a kernel per processor, channels across threads.
+  topology::Registry registry;
+  nodes::register_juggler(registry);
+  const topology::Topology topo = topology::load(PATCHPANEL_SOURCE_DIR "/topology/yale_juggler.toml", registry);
+  auto run = std::make_unique<nodes::JugglerRun>();
+  run->scenario = nodes::scenario_from(topo, 1);
+  std::vector<std::unique_ptr<csp::Kernel>> kernels;
+  std::map<std::string, csp::Kernel*> of;
+  for (const auto& p : topo.processors) {
+    kernels.push_back(std::make_unique<csp::Kernel>(1));
+    of[p.id] = kernels.back().get();
+  }
+  topology::Network net([&](const std::string& id) -> csp::Kernel& { return *of.at(id); }, topo, registry, run.get());
+  std::vector<csp::Kernel*> ks;
+  for (auto& k : kernels) ks.push_back(k.get());
+  csp::KernelThreads threads(ks);
+  threads.start(csp::from_seconds(3));
+  threads.join();
+  const std::lock_guard lock(run->recorder.mutex);
+  MESSAGE("impacts: ", run->recorder.impacts.size(), ", drops: ", run->recorder.drops);
+  CHECK(run->recorder.drops == 0);
+  CHECK(run->recorder.impacts.size() >= 2);  // released at the apex: impacts at about 0.35 s and 1.75 s
+  CHECK(run->recorder.estimates > 60);      // the vision pipeline, across threads, delivered
 }
