@@ -5,6 +5,7 @@
 //
 // Figures and the machine they were measured on: docs/benchmarks.md.
 #include <benchmark/benchmark.h>
+#include <sys/prctl.h>
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -12,6 +13,7 @@
 #include <coroutine>
 #include <exception>
 #include <memory>
+#include <thread>
 #include <vector>
 
 #include "commstime.hpp"
@@ -276,6 +278,31 @@ void BM_CrossThreadRoundTrip(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_CrossThreadRoundTrip)->Arg(0)->Arg(200)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+// The machine's own floor for a 1 kHz loop: a bare thread sleeping to each period
+// with std::this_thread::sleep_until (timer slack 1 ns, as RealtimeClock sets), no
+// runtime at all. Run it next to `patchpanel run --clock realtime`: the juggler's loop
+// cannot be steadier than this, and a virtual machine's neighbours show up here.
+void BM_SleepLoopFloor(benchmark::State& state) {
+  const int periods = static_cast<int>(state.range(0));
+  for (auto _ : state) {
+    prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
+    std::vector<double> late;
+    late.reserve(static_cast<std::size_t>(periods));
+    auto next = Clock::now();
+    for (int i = 0; i < periods; ++i) {
+      next += std::chrono::milliseconds(1);
+      std::this_thread::sleep_until(next);
+      late.push_back(std::chrono::duration<double, std::micro>(Clock::now() - next).count());
+    }
+    std::sort(late.begin(), late.end());
+    state.counters["p50_us"] = late[late.size() / 2];
+    state.counters["p99_us"] = late[late.size() * 99 / 100];
+    state.counters["max_us"] = late.back();
+    state.counters["over_1ms"] = static_cast<double>(std::count_if(late.begin(), late.end(), [](double x) { return x > 1000; }));
+  }
+}
+BENCHMARK(BM_SleepLoopFloor)->Arg(10'000)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 }  // namespace
 
