@@ -1,7 +1,6 @@
 // sim/camera.cpp: projection, rendering, centroids and triangulation.
 #include "sim/camera.hpp"
 
-#include <opencv2/imgproc.hpp>
 
 #include <algorithm>
 #include <array>

@@ -1,5 +1,5 @@
 // sim/camera.hpp: the stereo cameras, paper §2.3: the pinhole model (12), RS-170
-// fields rendered with OpenCV, first-moment centroids and the triangulation (13).
+// fields rendered into OpenCV images, first-moment centroids and the triangulation (13).
 //
 // Camera frame: origin at the focal point, z along the optical axis into the scene,
 // x to the right of the image and y down it. Pixel (i, j) has its centre at (i, j),
