@@ -25,6 +25,8 @@ add_test(NAME "tools/commstime runs and writes a valid Chrome trace"
 add_test(NAME "tools/a bad option is one line on stderr and exit status 2"
   COMMAND sh -c "out=$($<TARGET_FILE:patchpanel> commstime --loops 0 2>&1); st=$?; echo \"$out\"; [ $st -eq 2 ] && [ $(echo \"$out\" | wc -l) -eq 1 ]")
 add_test(NAME "tools/the README example runs" COMMAND $<TARGET_FILE:example>)
+add_test(NAME "tools/a trace of a run on several threads is refused in one line, exit status 2"
+  COMMAND sh -c "out=$($<TARGET_FILE:patchpanel> run ${PROJECT_SOURCE_DIR}/topology/yale_juggler.toml --clock realtime --threads 0 --trace t.json --duration 1 2>&1); st=$?; echo \"$out\"; [ $st -eq 2 ] && [ $(echo \"$out\" | wc -l) -eq 1 ]")
 
 add_executable(sim_tests
   main.cpp
