@@ -132,6 +132,10 @@ int run(const RunOptions& o) {
   // One kernel in virtual time; in real time one per thread, each processor on the
   // kernel of its thread (a pool of --threads; 0: a thread for every processor).
   const bool realtime = o.clock == "realtime";
+  if (!realtime && (o.threads != 1 || o.spin_us != 0)) {
+    fmt::print(stderr, "patchpanel: --threads and --spin-us apply to --clock realtime; virtual time runs on one thread\n");
+    return 2;
+  }
   const std::size_t n_kernels =
       realtime ? (o.threads == 0 ? topo.processors.size() : std::min<std::size_t>(o.threads, topo.processors.size())) : 1;
   if (n_kernels > 1 && !o.trace_path.empty()) {
