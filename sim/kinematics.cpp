@@ -29,7 +29,9 @@ Vec3 shoulder(const ArmGeometry& g, const Joints& q) {
 
 Vec3 paddle_normal(const Joints& q) {
   // (10): n = (c1 c2 c3 - s1 s3, c2 c3 s1 + c1 s3, -c3 s2), the gripper frame's x axis.
-  return gripper_rotation(q).col(0);
+  const double c1 = std::cos(q[0]), s1 = std::sin(q[0]), c2 = std::cos(q[1]), s2 = std::sin(q[1]);
+  const double c3 = std::cos(q[2]), s3 = std::sin(q[2]);
+  return {c1 * c2 * c3 - s1 * s3, c2 * c3 * s1 + c1 * s3, -c3 * s2};
 }
 
 Vec3 paddle_point(const ArmGeometry& g, const Joints& q, double s) {

@@ -34,8 +34,8 @@ void Plant::schedule_impulse(double t_s, const Vec3& dv_m_s) {
 }
 
 double Plant::gap(const ArmState& arm, const BallState& ball) const {
-  const Mat3 r = gripper_rotation(arm.q);
-  const Vec3 n = r.col(0);
+  // Runs after every step: the normal by (10) directly, not through the whole rotation.
+  const Vec3 n = paddle_normal(arm.q);
   const Vec3 on_plane = shoulder(dyn_.geometry(), arm.q) + dyn_.geometry().dg_m * n;  // p(q, 0)
   return (ball.p - on_plane).dot(n) - p_.ball.radius_m;
 }
