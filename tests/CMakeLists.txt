@@ -45,7 +45,8 @@ doctest_discover_tests(topology_tests TEST_PREFIX "topology/")
 add_executable(nodes_tests main.cpp nodes/algorithms_test.cpp nodes/processes_test.cpp nodes/juggler_test.cpp)
 target_link_libraries(nodes_tests PRIVATE nodes doctest::doctest)
 target_compile_definitions(nodes_tests PRIVATE PATCHPANEL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-doctest_discover_tests(nodes_tests TEST_PREFIX "nodes/")
+# RUN_SERIAL: the wall-clock juggling test must not share the cores with another test.
+doctest_discover_tests(nodes_tests TEST_PREFIX "nodes/" PROPERTIES RUN_SERIAL TRUE)
 add_test(NAME "tools/SIGINT stops a real-time run cleanly: actuators torque-off, summary written"
   COMMAND sh -c "rm -f sigint.json; $<TARGET_FILE:patchpanel> run ${PROJECT_SOURCE_DIR}/topology/yale_juggler.toml --clock realtime --duration 60 --quiet --summary-json sigint.json & pid=$!; sleep 3; kill -INT $pid; wait $pid; st=$?; [ $st -eq 0 ] && grep -q '\"interrupted\": true' sigint.json && grep -q '\"actuators_torque_off\": 3' sigint.json")
 add_test(NAME "tools/SIGTERM stops a real-time run on a thread per processor: actuators torque-off"

@@ -8,6 +8,12 @@
 #include "topology/topology.hpp"
 
 namespace {
+#if defined(__SANITIZE_THREAD__) || defined(__SANITIZE_ADDRESS__)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+
 struct Juggle {
   topology::Registry registry;
   topology::Topology topo;
@@ -68,8 +74,15 @@ TEST_CASE("on the wall clock the network juggles with every processor on a threa
   threads.start(csp::from_seconds(3));
   threads.join();
   const std::lock_guard lock(run->recorder.mutex);
-  MESSAGE("impacts: ", run->recorder.impacts.size(), ", drops: ", run->recorder.drops);
-  CHECK(run->recorder.drops == 0);
-  CHECK(run->recorder.impacts.size() >= 2);  // released at the apex: impacts at about 0.35 s and 1.75 s
-  CHECK(run->recorder.estimates > 60);      // the vision pipeline, across threads, delivered
+  MESSAGE("impacts: ", run->recorder.impacts.size(), ", drops: ", run->recorder.drops,
+          ", estimates: ", run->recorder.estimates);
+  CHECK(run->recorder.last_t_s > 2.5);  // the plant kept up with the wall clock to the end
+  CHECK(run->recorder.estimates > 10);  // the vision pipeline, across threads, delivered
+  if (!kSanitized) {
+    // On the wall clock juggling depends on keeping up: a sanitizer's 5-15x slowdown
+    // makes the network late (that build checks for data races, not for juggling).
+    CHECK(run->recorder.drops == 0);
+    CHECK(run->recorder.impacts.size() >= 2);  // released at the apex: impacts at about 0.35 s and 1.75 s
+    CHECK(run->recorder.estimates > 60);
+  }
 }
