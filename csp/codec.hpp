@@ -41,66 +41,32 @@ template <class Ar, class T>
 concept HasSerialize = requires(Ar& ar, T& t) { serialize(ar, t); };
 }  // namespace detail
 
-/// Counts the bytes Encoder would write: the same walk over the same serialize().
-class Sizer {
+namespace detail {
+/// The walk over values that Encoder makes twice: counting bytes (Write = false), so
+/// that the vector is sized once, then writing them at `out`. One walk, one serialize().
+template <bool Write>
+class EncodeWalk {
  public:
-  template <class... T>
-  void operator()(const T&... v) {
-    (add(v), ...);
-  }
-  std::size_t size() const { return n_; }
-
- private:
-  template <class T>
-  void add(const T& v) {
-    if constexpr (std::is_same_v<T, Signal> || std::is_same_v<T, bool>) {
-      n_ += 1;
-    } else if constexpr (std::is_enum_v<T>) {
-      n_ += sizeof(std::underlying_type_t<T>);
-    } else if constexpr (std::is_arithmetic_v<T>) {
-      n_ += sizeof(T);
-    } else if constexpr (requires { std::tuple_size<T>::value; typename T::value_type; }) {
-      for (const auto& e : v) add(e);
-    } else if constexpr (requires { v.size(); v.data(); typename T::value_type; }) {
-      n_ += sizeof(std::uint32_t);
-      for (const auto& e : v) add(e);
-    } else {
-      serialize(*this, const_cast<T&>(v));
-    }
-  }
-  std::size_t n_ = 0;
-};
-
-/// Appends the encoding of values to a byte vector. The outermost call sizes the
-/// vector once (Sizer) and then writes through a cursor.
-class Encoder {
- public:
-  explicit Encoder(std::vector<std::uint8_t>& out) : out_(out) {}
+  explicit EncodeWalk(std::uint8_t* out) : out_(out) {}
 
   template <class... T>
   void operator()(const T&... v) {
-    if (depth_++ == 0) {
-      Sizer sizer;
-      sizer(v...);
-      pos_ = out_.size();
-      out_.resize(pos_ + sizer.size());
-    }
     (put(v), ...);
-    --depth_;
   }
+  std::size_t size() const { return pos_; }
 
  private:
   template <class T>
   void put(const T& v) {
     if constexpr (std::is_same_v<T, Signal>) {
-      out_[pos_++] = 0;
+      put(std::uint8_t{0});
     } else if constexpr (std::is_same_v<T, bool>) {
-      out_[pos_++] = v ? 1 : 0;
+      put(static_cast<std::uint8_t>(v ? 1 : 0));
     } else if constexpr (std::is_enum_v<T>) {
       put(static_cast<std::underlying_type_t<T>>(v));
     } else if constexpr (std::is_arithmetic_v<T>) {
       static_assert(std::endian::native == std::endian::little, "encoder assumes little-endian");
-      std::memcpy(out_.data() + pos_, &v, sizeof(T));
+      if constexpr (Write) std::memcpy(out_ + pos_, &v, sizeof(T));
       pos_ += sizeof(T);
     } else if constexpr (requires { std::tuple_size<T>::value; typename T::value_type; }) {
       for (const auto& e : v) put(e);  // std::array
@@ -108,14 +74,32 @@ class Encoder {
       put(static_cast<std::uint32_t>(v.size()));  // std::vector, std::string
       for (const auto& e : v) put(e);
     } else {
-      static_assert(detail::HasSerialize<Encoder, T>,
-                    "message type needs `template <class Ar> void serialize(Ar&, T&)`");
+      static_assert(HasSerialize<EncodeWalk, T>, "message type needs `template <class Ar> void serialize(Ar&, T&)`");
       serialize(*this, const_cast<T&>(v));  // serialize only reads when encoding
     }
   }
-  std::vector<std::uint8_t>& out_;
+  std::uint8_t* out_;
   std::size_t pos_ = 0;
-  int depth_ = 0;
+};
+}  // namespace detail
+
+/// Appends the encoding of values to a byte vector, sizing it once.
+class Encoder {
+ public:
+  explicit Encoder(std::vector<std::uint8_t>& out) : out_(out) {}
+
+  template <class... T>
+  void operator()(const T&... v) {
+    detail::EncodeWalk<false> count(nullptr);
+    count(v...);
+    const std::size_t start = out_.size();
+    out_.resize(start + count.size());
+    detail::EncodeWalk<true> write(out_.data() + start);
+    write(v...);
+  }
+
+ private:
+  std::vector<std::uint8_t>& out_;
 };
 
 /// Reads values back from bytes made by Encoder.

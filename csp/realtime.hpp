@@ -33,9 +33,6 @@ class RealtimeClock final : public Clock {
   Time wait_until(Time t) override;
   void wake() override;
 
-  /// The event loop, for signal handling and the like (run only by this clock).
-  boost::asio::io_context& io() { return io_; }
-
   /// Before sleeping, watch for a wake-up for up to `ns` (0, the default: never). A
   /// cross-thread message then costs no sleep and wake of the thread (tens of µs on a
   /// virtual machine) but the CPU spins: for latency experiments, not the default.

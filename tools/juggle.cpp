@@ -8,8 +8,6 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
-#include <boost/asio/signal_set.hpp>
-
 #include <algorithm>
 #include <chrono>
 #include <csignal>
