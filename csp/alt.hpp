@@ -190,6 +190,10 @@ class AltRun {
   bool suspended_ = false;
 };
 
+/// An ALT over guards written out: the passes are unrolled over the guards' own
+/// (final) types, so enabling, checking and withdrawing a guard is a direct call. The
+/// array of GuardBase pointers is filled only when the ALT waits, for the deadlock
+/// report and the poison message.
 template <bool Fair, class... G>
 class AltAwaiter : AltRun {
  public:
@@ -198,22 +202,92 @@ class AltAwaiter : AltRun {
   AltAwaiter(const AltAwaiter&) = delete;
 
   bool await_ready() {
+    proc_ = &current();
+    const Kernel& k = proc_->processor_->kernel();
+    if constexpr (Fair) {  // pass 1, starting after the guard chosen last time
+      std::size_t i = proc_->alt_rotation_ % kN;
+      for (std::size_t j = 0; j < kN; ++j, i = i + 1 == kN ? 0 : i + 1) {
+        if (visit(i, [&](auto& g) { return take_if_ready(g, k); })) {
+          chosen_ = static_cast<int>(i);
+          return true;
+        }
+      }
+      return false;
+    } else {  // pass 1, in the order written
+      return [&]<std::size_t... I>(std::index_sequence<I...>) {
+        return ((take_if_ready(std::get<I>(guards_), k) && (chosen_ = static_cast<int>(I), true)) || ...);
+      }(std::make_index_sequence<kN>{});
+    }
+  }
+  void await_suspend(std::coroutine_handle<>) {  // pass 2
+    ProcessState& p = *proc_;
+    Kernel& k = p.processor_->kernel();
     std::apply([this](auto&... g) {
       std::size_t i = 0;
       ((ptrs_[i++] = &g), ...);
     }, guards_);
-    return pass1(ptrs_.data(), kN, Fair);
+    state_.proc = &p;
+    state_.guards = ptrs_.data();
+    state_.guard_count = kN;
+    int enabled = 0;
+    try {
+      [&]<std::size_t... I>(std::index_sequence<I...>) {
+        ((enable_one<I>(k, p), ++enabled), ...);
+      }(std::make_index_sequence<kN>{});
+    } catch (...) {
+      [&]<std::size_t... I>(std::index_sequence<I...>) {
+        ((static_cast<int>(I) < enabled ? disable_one<I>(k) : void()), ...);
+      }(std::make_index_sequence<kN>{});
+      throw;
+    }
+    suspended_ = true;
+    p.wait_ = WaitKind::alt;
+    p.wait_object_ = &state_;
   }
-  void await_suspend(std::coroutine_handle<>) { pass2(ptrs_.data(), kN); }
-  std::size_t await_resume() {
-    const std::size_t i = pass3(ptrs_.data(), kN, Fair);
-    ptrs_[i]->run_body();
+  std::size_t await_resume() {  // pass 3
+    if (suspended_) {
+      Kernel& k = proc_->processor_->kernel();
+      [&]<std::size_t... I>(std::index_sequence<I...>) { (disable_one<I>(k), ...); }(std::make_index_sequence<kN>{});
+      chosen_ = state_.chosen;
+      if (state_.chosen_poisoned) [[unlikely]] throw Poisoned(ptrs_[static_cast<std::size_t>(chosen_)]->channel()->name());
+    }
+    if constexpr (Fair) proc_->alt_rotation_ = static_cast<std::uint32_t>(chosen_ + 1);
+    const auto i = static_cast<std::size_t>(chosen_);
+    visit(i, [](auto& g) {
+      g.run_body();
+      return true;
+    });
     return i;
   }
 
  private:
+  template <class Guard>
+  bool take_if_ready(Guard& g, const Kernel& k) {
+    if (!g.enabled_ || !g.ready(k, *proc_)) return false;
+    g.commit();
+    return true;
+  }
+  template <std::size_t I>
+  void enable_one(Kernel& k, const ProcessState& p) {
+    auto& g = std::get<I>(guards_);
+    if (g.enabled_) g.enable(&state_, static_cast<int>(I), k, p);
+  }
+  template <std::size_t I>
+  void disable_one(Kernel& k) {
+    auto& g = std::get<I>(guards_);
+    if (g.enabled_) g.disable(&state_, k);
+  }
+  // Calls f on guard i (a run-time index).
+  template <class F>
+  bool visit(std::size_t i, F&& f) {
+    return [&]<std::size_t... I>(std::index_sequence<I...>) {
+      return ((i == I && f(std::get<I>(guards_))) || ...);
+    }(std::make_index_sequence<kN>{});
+  }
+
   std::tuple<G...> guards_;
   std::array<GuardBase*, kN> ptrs_{};
+  ProcessState* proc_ = nullptr;
 };
 
 /// ALT i = 0 FOR n: c[i] ? x, over a vector of inputs.
