@@ -84,43 +84,53 @@ void ArmDynamics::terms(const Joints& q, const Joints& qd, Mat3& m, Joints& bias
   // τ = Σ_k m Jvᵀ (Jv q̈ + J̇v q̇) + Jωᵀ (I (Jω q̈ + J̇ω q̇) + ω × Iω) - m Jvᵀ g: with q̈ = 0
   // the accelerations are the velocity products. Axis a1 is fixed; a2 turns with
   // ω1 = q̇1 a1; a3 turns with ω2. The shoulder o2 turns with ω1.
-  // This runs four times per plant step: each sine and cosine is taken once, and M is
-  // built from its lower triangle by dot products of the Jacobians' columns.
-  const double c1 = std::cos(q[0]), s1 = std::sin(q[0]);
+  //
+  // Worked in the base rotor's frame, Rz(q1): joint torques and M are the same in any
+  // frame, and in this one a1 = e_z, a2 = e_y and o2 = d2 e_y are constant, the bodies'
+  // rotations are Ry(q2) and Ry(q2) Rz(q3), and q1 enters only through gravity's
+  // horizontal part (zero unless the scenario tilts it). This runs four times per plant
+  // step, so what is constant or zero here is written out rather than multiplied.
   const double c2 = std::cos(q[1]), s2 = std::sin(q[1]);
   const double c3 = std::cos(q[2]), s3 = std::sin(q[2]);
-  Mat3 r2;  // rot_z(q1) rot_y(q2)
-  r2 << c1 * c2, -s1, c1 * s2, s1 * c2, c1, s1 * s2, -s2, 0, c2;
-  Mat3 r3;  // r2 rot_z(q3)
-  r3.col(0) = c3 * r2.col(0) + s3 * r2.col(1);
-  r3.col(1) = c3 * r2.col(1) - s3 * r2.col(0);
-  r3.col(2) = r2.col(2);
-  const Vec3 a[3] = {Vec3::UnitZ(), r2.col(1), r3.col(2)};  // a2 = (-s1, c1, 0)
-  const Vec3 o2 = arm_.d2_m * a[1];
-  const Vec3 w1 = qd[0] * a[0];
-  const Vec3 w2 = w1 + qd[1] * a[1];
-  const Vec3 w3 = w2 + qd[2] * a[2];
-  const Vec3 dw2 = qd[1] * w1.cross(a[1]);        // ȧ2 q̇2
-  const Vec3 dw3 = dw2 + qd[2] * w2.cross(a[2]);  // + ȧ3 q̇3
-  const Vec3 acc_o2 = w1.cross(w1.cross(o2));
+  Vec3 g = gravity_;
+  if (gravity_.x() != 0 || gravity_.y() != 0) {
+    const double c1 = std::cos(q[0]), s1 = std::sin(q[0]);
+    g = Vec3(c1 * gravity_.x() + s1 * gravity_.y(), c1 * gravity_.y() - s1 * gravity_.x(), gravity_.z());
+  }
+  const double d2 = arm_.d2_m;
+  const Vec3 a[3] = {Vec3::UnitZ(), Vec3::UnitY(), Vec3(s2, 0, c2)};
+  const Vec3 w2(0, qd[1], qd[0]);                            // ω1 + q̇2 a2
+  const Vec3 w3(qd[2] * s2, qd[1], qd[0] + qd[2] * c2);      // + q̇3 a3
+  const Vec3 dw2(-qd[0] * qd[1], 0, 0);                      // ȧ2 q̇2 = q̇2 ω1 × a2
+  const Vec3 dw3 = dw2 + qd[2] * Vec3(qd[1] * c2, qd[0] * s2, -qd[1] * s2);  // + q̇3 ω2 × a3
+  const Vec3 acc_o2(0, -qd[0] * qd[0] * d2, 0);             // ω1 × (ω1 × o2)
+  // The bodies' axes in this frame: Ry(q2), and Ry(q2) Rz(q3).
+  Mat3 r2, r3;
+  r2 << c2, 0, s2, 0, 1, 0, -s2, 0, c2;
+  r3 << c2 * c3, -c2 * s3, s2, s3, c3, 0, -s2 * c3, s2 * s3, c2;
+  // Jω's columns (the axes) in each body's frame, Rᵀ a_k, written out.
+  const Vec3 jw2[3] = {Vec3(-s2, 0, c2), Vec3::UnitY(), Vec3::UnitZ()};
+  const Vec3 jw3[3] = {Vec3(-s2 * c3, s2 * s3, c2), Vec3(s3, c3, 0), Vec3::UnitZ()};
   m.setZero();
   m(0, 0) = arm_.rotor_inertia_kg_m2;
   bias.setZero();
   const struct {
     const Mat3* r;
     const BodyParams* p;
+    const Vec3* jw;
     int joints;
     Vec3 w, dw;
-  } parts[] = {{&r2, &arm_.upper, 2, w2, dw2}, {&r3, &arm_.paddle, 3, w3, dw3}};
+  } parts[] = {{&r2, &arm_.upper, jw2, 2, w2, dw2}, {&r3, &arm_.paddle, jw3, 3, w3, dw3}};
   for (const auto& part : parts) {
     const Mat3& rot = *part.r;
     const Vec3 r = rot * part.p->com_m;  // from the shoulder o2 to the centre of mass
-    const Vec3 jv[3] = {a[0].cross(o2 + r), a[1].cross(r), a[2].cross(r)};  // Jv's columns
+    // Jv's columns: a1 × (o2 + r), a2 × r, a3 × r, with a1 = e_z and a2 = e_y.
+    const Vec3 jv[3] = {Vec3(-(d2 + r.y()), r.x(), 0), Vec3(r.z(), 0, -r.x()), a[2].cross(r)};
     // In the body's frame the inertia is diagonal: work there (ω_b = Rᵀ ω) rather than
-    // forming R I Rᵀ; Jωᵀ R I Rᵀ Jω = (Rᵀ Jω)ᵀ I (Rᵀ Jω). Jω's columns are the axes.
+    // forming R I Rᵀ; Jωᵀ R I Rᵀ Jω = (Rᵀ Jω)ᵀ I (Rᵀ Jω).
     const Vec3& inertia = part.p->inertia_kg_m2;
-    const Vec3 jw[3] = {transpose_times(rot, a[0]), transpose_times(rot, a[1]), transpose_times(rot, a[2])};
-    const Vec3 acc = acc_o2 + part.dw.cross(r) + part.w.cross(part.w.cross(r)) - gravity_;
+    const Vec3* jw = part.jw;
+    const Vec3 acc = acc_o2 + part.dw.cross(r) + part.w.cross(part.w.cross(r)) - g;
     const Vec3 w_body = transpose_times(rot, part.w), dw_body = transpose_times(rot, part.dw);
     const Vec3 spin = inertia.cwiseProduct(dw_body) + w_body.cross(inertia.cwiseProduct(w_body));
     const double mass = part.p->mass_kg;
