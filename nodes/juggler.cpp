@@ -142,6 +142,7 @@ Process pixel_processor(In<FieldScene> field, In<ImageCentroid> hint_in, Out<Ima
   const sim::Camera cam(run->scenario.plant.cameras.at(camera));
   const double radius = run->scenario.plant.ball.radius_m;
   std::optional<ImageCentroid> last;
+  cv::Mat window_pixels;  // reused field after field
   for (;;) {
     std::optional<FieldScene> scene;
     co_await csp::pri_alt(csp::on(hint_in, [&](ImageCentroid h) {
@@ -162,8 +163,8 @@ Process pixel_processor(In<FieldScene> field, In<ImageCentroid> hint_in, Out<Ima
       const cv::Rect clipped = window & cv::Rect(0, 0, cam.params().width_px, cam.params().height_px);
       out.pixels = static_cast<std::uint32_t>(clipped.area());
       if (clipped.area() > 0) {
-        const cv::Mat w = cam.render_window(to_vec(scene->ball), radius, scene->field * 2 + camera, clipped);
-        c = sim::windowed_centroid(w, clipped.tl(), threshold);
+        cam.render_window(to_vec(scene->ball), radius, scene->field * 2 + camera, clipped, window_pixels);
+        c = sim::windowed_centroid(window_pixels, clipped.tl(), threshold);
       }
       co_await csp::compute(csp::ops(12.0 * out.pixels));  // threshold and three moment sums per pixel
     } else {

@@ -12,6 +12,7 @@
 #include <random>
 #include <string>
 #include <cmath>
+#include <cstring>
 
 namespace sim {
 
@@ -159,10 +160,17 @@ cv::Mat Camera::render_field(const Vec3& ball, double radius, std::uint64_t nois
 }
 
 cv::Mat Camera::render_window(const Vec3& ball, double radius, std::uint64_t noise_seed, cv::Rect window) const {
-  window &= cv::Rect(0, 0, p_.width_px, p_.height_px);
-  cv::Mat img(window.height, window.width, CV_8UC1, cv::Scalar(0));
-  draw(img, ball, radius, noise_seed, window.tl());
+  cv::Mat img;
+  render_window(ball, radius, noise_seed, window, img);
   return img;
+}
+
+void Camera::render_window(const Vec3& ball, double radius, std::uint64_t noise_seed, cv::Rect window,
+                           cv::Mat& img) const {
+  window &= cv::Rect(0, 0, p_.width_px, p_.height_px);
+  img.create(window.height, window.width, CV_8UC1);  // keeps the buffer if it has the size
+  for (int y = 0; y < img.rows; ++y) std::memset(img.ptr(y), 0, static_cast<std::size_t>(img.cols));
+  draw(img, ball, radius, noise_seed, window.tl());
 }
 
 std::optional<Centroid> windowed_centroid(const cv::Mat& window, cv::Point origin, double threshold) {
@@ -173,6 +181,13 @@ std::optional<Centroid> windowed_centroid(const cv::Mat& window, cv::Point origi
   std::int64_t m00 = 0, m10 = 0, m01 = 0;
   for (int y = 0; y < window.rows; ++y) {
     const std::uint8_t* row = window.ptr<std::uint8_t>(y);
+    // Most of a window is dark: a row's brightest pixel (a vectorised max) tells
+    // whether the row needs counting at all.
+    if (t >= 0) {
+      std::uint8_t peak = 0;
+      for (int x = 0; x < window.cols; ++x) peak = std::max(peak, row[x]);
+      if (peak <= t) continue;
+    }
     std::int32_t count = 0, sum_x = 0;
     for (int x = 0; x < window.cols; ++x) {
       const std::int32_t on = row[x] > t;

@@ -36,6 +36,9 @@ class Camera {
   cv::Mat render_field(const Vec3& ball, double radius, std::uint64_t noise_seed) const;
   /// The same pixels as render_field, for `window` only (cheap: what a pixel processor reads).
   cv::Mat render_window(const Vec3& ball, double radius, std::uint64_t noise_seed, cv::Rect window) const;
+  /// The same into `img`, reusing its memory when it is large enough (a pixel board
+  /// renders a window per field).
+  void render_window(const Vec3& ball, double radius, std::uint64_t noise_seed, cv::Rect window, cv::Mat& img) const;
 
   /// Makes the sensor-noise image now rather than at the first render (which then
   /// costs tens of milliseconds): call it before a run on the wall clock starts.
