@@ -73,7 +73,7 @@ void ChannelCore::misuse(const char* op, const char* what) const {
   throw std::logic_error(fmt::format("{} on channel '{}': {} (channels are one-to-one)", op, name_, what));
 }
 
-void ChannelCore::check_reader_end(const ProcessState& p) const {
+void ChannelCore::check_reader_end_slow(const ProcessState& p) {
   const int d = link_->direction_from(*p.processor_);
   if (d < 0) {
     throw std::logic_error(fmt::format("read on channel '{}': reader on processor '{}' is at neither end of link {}",
@@ -83,9 +83,10 @@ void ChannelCore::check_reader_end(const ProcessState& p) const {
     throw std::logic_error(fmt::format("read on channel '{}': reader and writer are both on processor '{}'",
                                        name_, p.processor_->name()));
   }
+  if (crosses_kernels() || dir_ >= 0) reader_checked_ = p.processor_;
 }
 
-int ChannelCore::writer_direction(const ProcessState& p) const {
+int ChannelCore::writer_direction_slow(const ProcessState& p) {
   const int d = link_->direction_from(*p.processor_);
   if (d < 0) {
     throw std::logic_error(fmt::format("write on channel '{}': writer on processor '{}' is at neither end of link {}",
@@ -94,6 +95,10 @@ int ChannelCore::writer_direction(const ProcessState& p) const {
   if (!crosses_kernels() && reader_.proc && link_->direction_from(*reader_.proc->processor_) == d) {
     throw std::logic_error(fmt::format("write on channel '{}': reader and writer are both on processor '{}'",
                                        name_, p.processor_->name()));
+  }
+  if (crosses_kernels() || reader_.proc) {
+    writer_checked_ = p.processor_;
+    writer_dir_ = d;
   }
   return d;
 }

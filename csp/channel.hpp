@@ -107,8 +107,17 @@ class ChannelCore {
 
  protected:
   [[noreturn, gnu::cold, gnu::noinline]] void misuse(const char* op, const char* what) const;
-  void check_reader_end(const ProcessState& p) const;
-  int writer_direction(const ProcessState& p) const;
+  /// Throws unless the reader `p` is at the link's other end from the writer.
+  void check_reader_end(const ProcessState& p) {
+    if (p.processor_ != reader_checked_) [[unlikely]] check_reader_end_slow(p);
+  }
+  /// The link direction the writer `p` sends in; throws if it is at neither end.
+  int writer_direction(const ProcessState& p) {
+    return p.processor_ == writer_checked_ ? writer_dir_ : writer_direction_slow(p);
+  }
+  // The full checks; each remembers a processor once both ends are known to be apart.
+  void check_reader_end_slow(const ProcessState& p);
+  int writer_direction_slow(const ProcessState& p);
   void acknowledge();
   Kernel& kernel_of(const ProcessState& p) const { return p.processor_->kernel(); }
 
@@ -123,7 +132,10 @@ class ChannelCore {
   // Link state: at most one message is on the link, since its writer waits for the ack.
   bool arrived_ = false;
   int dir_ = -1;
-  std::vector<std::uint8_t> bytes_;
+  const Processor* reader_checked_ = nullptr;  // passed check_reader_end with the writer known
+  const Processor* writer_checked_ = nullptr;  // passed writer_direction with the reader known
+  int writer_dir_ = -1;                        // writer_checked_'s direction
+  MessageBytes bytes_;
   std::uint64_t flow_id_ = 0;
 
   struct AckEvent final : Event {
@@ -232,7 +244,7 @@ class Channel final : public ChannelCore {
     if (poisoned()) throw Poisoned(name_);
     if (arrived_) {
       dst.emplace();
-      decode(bytes_, *dst);
+      decode(bytes_.bytes(), *dst);
       acknowledge();
       return;
     }
@@ -261,7 +273,7 @@ class Channel final : public ChannelCore {
     Waiter r = std::exchange(reader_, {});
     auto* dst = static_cast<std::optional<T>*>(r.slot);
     dst->emplace();
-    decode(bytes_, **dst);
+    decode(bytes_.bytes(), **dst);
     acknowledge();
     if (r.alt) r.alt->force(r.guard); else detail::make_ready(r.proc);
   }
@@ -345,9 +357,7 @@ Out<T> Channel<T>::out() {
 template <class T>
 void Channel<T>::send(ProcessState& p, const T& v) {
   const int d = link_ ? writer_direction(p) : 0;
-  bytes_.clear();
-  Encoder enc(bytes_);
-  enc(v);
+  encode_into(bytes_, v);
   Kernel& k = kernel_of(p);
   Time start = k.now();
   const Time arrival = link_ ? link_->send(d, k.now(), bytes_.size(), &start) : k.now();

@@ -14,6 +14,7 @@
 #include <bit>
 #include <cstdint>
 #include <cstring>
+#include <memory>
 #include <span>
 #include <stdexcept>
 #include <string>
@@ -101,6 +102,36 @@ class Encoder {
  private:
   std::vector<std::uint8_t>& out_;
 };
+
+/// One message's bytes, reused message after message (a channel's link buffer):
+/// unlike a std::vector it does not zero what is about to be written.
+class MessageBytes {
+ public:
+  /// n bytes to write, the old contents gone; grows only when n exceeds the capacity.
+  std::uint8_t* reset(std::size_t n) {
+    if (n > capacity_) {
+      data_ = std::make_unique_for_overwrite<std::uint8_t[]>(n);
+      capacity_ = n;
+    }
+    size_ = n;
+    return data_.get();
+  }
+  std::span<const std::uint8_t> bytes() const { return {data_.get(), size_}; }
+  std::size_t size() const { return size_; }
+
+ private:
+  std::unique_ptr<std::uint8_t[]> data_;
+  std::size_t size_ = 0, capacity_ = 0;
+};
+
+/// Encodes `v` into `out`, replacing what it held.
+template <class T>
+void encode_into(MessageBytes& out, const T& v) {
+  detail::EncodeWalk<false> count(nullptr);
+  count(v);
+  detail::EncodeWalk<true> write(out.reset(count.size()));
+  write(v);
+}
 
 /// Reads values back from bytes made by Encoder.
 class Decoder {

@@ -144,6 +144,57 @@ TEST_CASE("a process at neither end of a link cannot use its channel") {
                        csp::ProcessFailed);
 }
 
+TEST_CASE("a link channel's two ends on one processor are refused, whoever comes first") {
+  for (const bool reader_first : {true, false}) {
+    CAPTURE(reader_first);
+    csp::Kernel k;
+    csp::Processor& a = k.add_processor("A", csp::ProcessorKind::t800());
+    csp::Processor& b = k.add_processor("B", csp::ProcessorKind::t800());
+    csp::Link& link = k.connect(a, 0, b, 0, {});
+    csp::Channel<int> ch("x", &link);
+    auto writer = [&]() -> Process {
+      if (reader_first) co_await csp::sleep_until(1000);
+      co_await ch.out().write(1);
+    };
+    auto reader = [&]() -> Process {
+      if (!reader_first) co_await csp::sleep_until(1000);
+      (void)co_await ch.in().read();
+    };
+    k.spawn(a, writer(), "w");
+    k.spawn(a, reader(), "r");
+    CHECK_THROWS_WITH_AS(k.run(), doctest::Contains("reader and writer are both on processor 'A'"), csp::ProcessFailed);
+  }
+}
+
+TEST_CASE("after many good messages, a writer at neither end of the link is still caught") {
+  csp::Kernel k;
+  csp::Processor& a = k.add_processor("A", csp::ProcessorKind::t800());
+  csp::Processor& b = k.add_processor("B", csp::ProcessorKind::t800());
+  csp::Processor& c = k.add_processor("C", csp::ProcessorKind::t800());
+  csp::Link& link = k.connect(a, 0, b, 0, {});
+  csp::Channel<int> ch("x", &link);
+  int got = 0;
+  auto writer = [&]() -> Process {
+    for (int i = 0; i < 100; ++i) co_await ch.out().write(i);
+  };
+  auto stray = [&]() -> Process {
+    co_await csp::sleep_until(csp::milliseconds(10));
+    co_await ch.out().write(-1);
+  };
+  auto reader = [&]() -> Process {
+    for (;;) {
+      (void)co_await ch.in().read();
+      ++got;
+    }
+  };
+  k.spawn(a, writer(), "w");
+  k.spawn(c, stray(), "stray");
+  k.spawn(b, reader(), "r");
+  CHECK_THROWS_WITH_AS(k.run(), doctest::Contains("writer on processor 'C' is at neither end of link A:0-B:0"),
+                       csp::ProcessFailed);
+  CHECK(got == 100);
+}
+
 TEST_CASE("an ALT can wait for a message from a link") {
   TwoT800 n;
   csp::Link& link = n.k.connect(n.a, 1, n.b, 3, {});
