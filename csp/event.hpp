@@ -1,9 +1,15 @@
-// csp/event.hpp: the kernel's timed events, kept in one indexed binary heap.
+// csp/event.hpp: the kernel's timed events, in one queue ordered by (time, sequence).
 //
 // Events are ordered by (time, sequence number), so events at the same time fire in
 // the order they were scheduled: this is what makes a run deterministic. An event is
-// owned by whoever scheduled it (an awaiter in a coroutine frame, a link); the heap
-// holds pointers and each event knows its position, so it can be cancelled in O(log n).
+// owned by whoever scheduled it (an awaiter in a coroutine frame, a link); the queue
+// holds pointers with their keys and never touches an event to order it.
+//
+// A network keeps few events pending at once (the juggler: about 8, at most 12), and
+// each is scheduled, and most are fired, within a millisecond. So the earliest events
+// (up to kNear of them) sit in a short sorted array, where taking the next is O(1) and
+// scheduling is a short scan; any further ones wait in a binary heap behind them.
+// Every event of the array comes before every event of the heap.
 #pragma once
 
 #include <cstdint>
@@ -26,63 +32,123 @@ class Event {
   virtual void fire(Kernel& k) = 0;
 
   Time at() const { return at_; }
-  bool scheduled() const { return index_ != kNotScheduled; }
+  bool scheduled() const { return where_ != kNotScheduled; }
 
  private:
-  friend class EventHeap;
+  friend class EventQueue;
   static constexpr std::uint32_t kNotScheduled = 0xffffffffu;
+  static constexpr std::uint32_t kInNear = 0xfffffffeu;
   Time at_ = 0;
-  std::uint64_t seq_ = 0;
-  std::uint32_t index_ = kNotScheduled;
+  std::uint32_t where_ = kNotScheduled;  // kInNear, or its index in the heap
 };
 
-/// A min-heap of events by (time, sequence).
-class EventHeap {
+/// The pending events, earliest first.
+class EventQueue {
  public:
+  EventQueue() { near_.resize(2 * kNear); }
+
   void push(Event* e, Time at) {
     if (e->scheduled()) [[unlikely]] detail::broken_invariant(__FILE__, __LINE__, "event scheduled twice");
     e->at_ = at;
-    e->seq_ = next_seq_++;
-    heap_.push_back(e);
-    e->index_ = static_cast<std::uint32_t>(heap_.size() - 1);
-    sift_up(heap_.size() - 1);
+    const Entry x{at, next_seq_++, e};
+    if (far_.empty() || before(x, far_.front())) {
+      insert_near(x);
+    } else {
+      push_far(x);
+    }
   }
   /// Cancels a scheduled event.
   void remove(Event* e) {
     if (!e->scheduled()) [[unlikely]] detail::broken_invariant(__FILE__, __LINE__, "event not scheduled");
-    const std::size_t i = e->index_;
-    e->index_ = Event::kNotScheduled;
-    Event* last = heap_.back();
-    heap_.pop_back();
-    if (i == heap_.size()) return;
-    place(i, last);
-    if (i > 0) sift_up(i);
-    sift_down(last->index_);
+    if (e->where_ == Event::kInNear) {
+      remove_near(e);
+    } else {
+      remove_far(e->where_);
+    }
+    e->where_ = Event::kNotScheduled;
   }
-  Event* top() const { return heap_.empty() ? nullptr : heap_.front(); }
+  /// The earliest event's time, kNever if there is none.
+  Time next_time() const {
+    return head_ != tail_ ? near_[head_].at : !far_.empty() ? far_.front().at : kNever;
+  }
+  /// Removes and returns the earliest event; requires !empty().
   Event* pop() {
-    if (heap_.empty()) return nullptr;
-    Event* e = heap_.front();
-    remove(e);
+    Event* e;
+    if (head_ != tail_) {
+      e = near_[head_++].e;
+      if (head_ == tail_) head_ = tail_ = kNear;
+    } else {
+      e = far_.front().e;
+      remove_far(0);
+    }
+    e->where_ = Event::kNotScheduled;
     return e;
   }
-  bool empty() const { return heap_.empty(); }
-  std::size_t size() const { return heap_.size(); }
+  bool empty() const { return head_ == tail_ && far_.empty(); }
+  std::size_t size() const { return tail_ - head_ + far_.size(); }
   /// Forgets every event without firing or touching it (the kernel is shutting down).
-  void clear();
+  void clear() {
+    head_ = tail_ = kNear;
+    far_.clear();
+  }
 
  private:
-  static bool before(const Event* a, const Event* b) {
-    return a->at_ < b->at_ || (a->at_ == b->at_ && a->seq_ < b->seq_);
-  }
-  void place(std::size_t i, Event* e) {
-    heap_[i] = e;
-    e->index_ = static_cast<std::uint32_t>(i);
-  }
-  void sift_up(std::size_t i);
-  void sift_down(std::size_t i);
+  struct Entry {
+    Time at;
+    std::uint64_t seq;
+    Event* e;
+  };
+  static constexpr std::size_t kNear = 32;
+  static bool before(const Entry& a, const Entry& b) { return a.at < b.at || (a.at == b.at && a.seq < b.seq); }
 
-  std::vector<Event*> heap_;
+  // The array: near_[head_, tail_) sorted earliest first, at most kNear entries, in a
+  // buffer of 2 kNear with room on both sides: an entry goes in by moving whichever
+  // side of it is shorter (most new events are soon, so that is usually the front).
+  void insert_near(const Entry& x) {
+    if (tail_ - head_ == kNear) {  // full: x or the array's latest goes to the heap
+      if (!before(x, near_[tail_ - 1])) {
+        push_far(x);
+        return;
+      }
+      push_far(near_[--tail_]);
+    }
+    std::size_t p = head_;  // the first entry after x
+    while (p < tail_ && !before(x, near_[p])) ++p;
+    if (head_ > 0 && (p - head_ <= tail_ - p || tail_ == near_.size())) {
+      for (std::size_t i = head_; i < p; ++i) near_[i - 1] = near_[i];
+      --head_;
+      near_[p - 1] = x;
+    } else {
+      if (tail_ == near_.size()) p -= centre();
+      for (std::size_t i = tail_; i > p; --i) near_[i] = near_[i - 1];
+      ++tail_;
+      near_[p] = x;
+    }
+    x.e->where_ = Event::kInNear;
+  }
+  void remove_near(const Event* e) {
+    std::size_t i = head_;
+    while (near_[i].e != e) ++i;
+    for (; i + 1 < tail_; ++i) near_[i] = near_[i + 1];
+    --tail_;
+    if (head_ == tail_) head_ = tail_ = kNear;
+  }
+  // Moves the entries to the middle of the buffer; returns how far they moved left.
+  std::size_t centre();
+
+  // The heap: far_, a binary min-heap; each event knows its index.
+  void push_far(const Entry& x);
+  void remove_far(std::size_t i);
+  void place(std::size_t i, const Entry& x) {
+    far_[i] = x;
+    x.e->where_ = static_cast<std::uint32_t>(i);
+  }
+  void sift_up(std::size_t i, Entry x);
+  void sift_down(std::size_t i, Entry x);
+
+  std::vector<Entry> near_;
+  std::size_t head_ = kNear, tail_ = kNear;
+  std::vector<Entry> far_;
   std::uint64_t next_seq_ = 0;
 };
 

@@ -47,35 +47,49 @@ const char* priority_name(Priority p) { return p == Priority::high ? "high" : "l
 
 // ---- events ---------------------------------------------------------------------------
 
-void EventHeap::clear() {
-  // The events may already be gone (a topology's channels own theirs and can be
-  // destroyed before the kernel): forget them without touching them.
-  heap_.clear();
+std::size_t EventQueue::centre() {
+  const std::size_t n = tail_ - head_, to = (near_.size() - n) / 2, moved = head_ - to;
+  for (std::size_t i = 0; i < n; ++i) near_[to + i] = near_[head_ + i];
+  head_ = to;
+  tail_ = to + n;
+  return moved;
 }
 
-void EventHeap::sift_up(std::size_t i) {
-  Event* e = heap_[i];
+void EventQueue::push_far(const Entry& x) {
+  far_.push_back(x);
+  sift_up(far_.size() - 1, x);
+}
+
+void EventQueue::remove_far(std::size_t i) {
+  const Entry last = far_.back();
+  far_.pop_back();
+  if (i == far_.size()) return;
+  if (i > 0 && before(last, far_[(i - 1) / 2])) sift_up(i, last); else sift_down(i, last);
+}
+
+// Moves the hole at i up until x fits there.
+void EventQueue::sift_up(std::size_t i, Entry x) {
   while (i > 0) {
     const std::size_t parent = (i - 1) / 2;
-    if (!before(e, heap_[parent])) break;
-    place(i, heap_[parent]);
+    if (!before(x, far_[parent])) break;
+    place(i, far_[parent]);
     i = parent;
   }
-  place(i, e);
+  place(i, x);
 }
 
-void EventHeap::sift_down(std::size_t i) {
-  Event* e = heap_[i];
-  const std::size_t n = heap_.size();
+// Moves the hole at i down until x fits there.
+void EventQueue::sift_down(std::size_t i, Entry x) {
+  const std::size_t n = far_.size();
   for (;;) {
     std::size_t c = 2 * i + 1;
     if (c >= n) break;
-    if (c + 1 < n && before(heap_[c + 1], heap_[c])) ++c;
-    if (!before(heap_[c], e)) break;
-    place(i, heap_[c]);
+    if (c + 1 < n && before(far_[c + 1], far_[c])) ++c;
+    if (!before(far_[c], x)) break;
+    place(i, far_[c]);
     i = c;
   }
-  place(i, e);
+  place(i, x);
 }
 
 // ---- processors -----------------------------------------------------------------------
@@ -531,9 +545,8 @@ Kernel::Stop Kernel::run_until(Time limit) {
     if (stop_requested_.exchange(false, std::memory_order_acq_rel)) return Stop::stopped;
     if (live_count_ == 0) return Stop::completed;
     // then - wait for the next event and fire everything due.
-    const Event* next = events_.top();
-    if (!next && clock_ == &virtual_clock_) throw Deadlock(blocked_report());
-    const Time due = next ? next->at() : kNever;
+    if (events_.empty() && clock_ == &virtual_clock_) throw Deadlock(blocked_report());
+    const Time due = events_.next_time();
     if (due > limit) {
       now_ = clock_->wait_until(limit);
       if (now_ >= limit) return Stop::time_limit;
@@ -541,9 +554,8 @@ Kernel::Stop Kernel::run_until(Time limit) {
     }
     now_ = clock_->wait_until(due);
     if (now_ < due) continue;  // woken early by post()
-    while (Event* e = events_.top()) {
-      if (e->at() > now_) break;
-      events_.pop();
+    while (!events_.empty() && events_.next_time() <= now_) {
+      Event* e = events_.pop();
       try {
         e->fire(*this);
       } catch (const std::exception& ex) {

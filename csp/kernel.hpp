@@ -266,7 +266,7 @@ class Kernel {
   VirtualClock virtual_clock_;
   Clock* clock_ = &virtual_clock_;
   Time now_ = 0;
-  EventHeap events_;
+  EventQueue events_;
   detail::ProcessQueue ready_[2];
   std::vector<std::unique_ptr<Processor>> processors_;
   std::vector<Processor*> dirty_;

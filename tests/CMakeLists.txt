@@ -4,6 +4,7 @@ include(doctest)
 add_executable(csp_tests
   main.cpp
   csp/channel_test.cpp
+  csp/event_test.cpp
   csp/alt_test.cpp
   csp/timer_test.cpp
   csp/poison_test.cpp
