@@ -542,7 +542,10 @@ Kernel::Stop Kernel::run_until(Time limit) {
       drain_posts();
       continue;
     }
-    if (stop_requested_.exchange(false, std::memory_order_acq_rel)) return Stop::stopped;
+    // A plain load first: the exchange is a locked instruction, and this runs every pass.
+    if (stop_requested_.load(std::memory_order_relaxed) && stop_requested_.exchange(false, std::memory_order_acq_rel)) {
+      return Stop::stopped;
+    }
     if (live_count_ == 0) return Stop::completed;
     // then - wait for the next event and fire everything due.
     if (events_.empty() && clock_ == &virtual_clock_) throw Deadlock(blocked_report());
@@ -552,8 +555,12 @@ Kernel::Stop Kernel::run_until(Time limit) {
       if (now_ >= limit) return Stop::time_limit;
       continue;
     }
-    now_ = clock_->wait_until(due);
-    if (now_ < due) continue;  // woken early by post()
+    if (wall) {
+      now_ = clock_->wait_until(due);
+      if (now_ < due) continue;  // woken early by post()
+    } else {
+      now_ = virtual_clock_.wait_until(due);  // a jump, without the virtual call
+    }
     while (!events_.empty() && events_.next_time() <= now_) {
       Event* e = events_.pop();
       try {
