@@ -35,7 +35,6 @@ class DecodeError : public std::runtime_error {
 };
 
 class Encoder;
-class Decoder;
 
 namespace detail {
 template <class Ar, class T>
@@ -133,10 +132,14 @@ void encode_into(MessageBytes& out, const T& v) {
   write(v);
 }
 
-/// Reads values back from bytes made by Encoder.
-class Decoder {
+namespace detail {
+/// Reads values back from bytes made by Encoder. Checked: every field's bytes are
+/// checked to be there. Unchecked: the caller has checked the whole message's size
+/// against a type whose encoding has a fixed size (FixedSize below).
+template <bool Checked>
+class DecodeWalk {
  public:
-  explicit Decoder(std::span<const std::uint8_t> in) : in_(in) {}
+  explicit DecodeWalk(std::span<const std::uint8_t> in) : in_(in) {}
 
   template <class... T>
   void operator()(T&... v) {
@@ -146,7 +149,9 @@ class Decoder {
 
  private:
   void need(std::size_t n) const {
-    if (remaining() < n) [[unlikely]] truncated(n);
+    if constexpr (Checked) {
+      if (remaining() < n) [[unlikely]] truncated(n);
+    }
   }
   [[noreturn, gnu::cold, gnu::noinline]] void truncated(std::size_t n) const {
     throw DecodeError("decode: message truncated: needed " + std::to_string(n) + " more bytes at offset " +
@@ -171,6 +176,8 @@ class Decoder {
     } else if constexpr (requires { std::tuple_size<T>::value; typename T::value_type; }) {
       for (auto& e : v) get(e);
     } else if constexpr (requires { v.size(); v.resize(0); typename T::value_type; }) {
+      // Never reached unchecked: a type with a container has no fixed size.
+      if constexpr (!Checked) throw DecodeError("decode: a container in a message of fixed size");
       std::uint32_t n = 0;
       get(n);
       need(n);  // every element takes at least one byte: refuse absurd counts early
@@ -184,6 +191,50 @@ class Decoder {
   std::size_t pos_ = 0;
 };
 
+/// The size of T's encoding if every value of T has the same (no vector or string
+/// inside), else 0: a walk over a T that counts bytes and refuses containers.
+class SizeWalk {
+ public:
+  template <class... T>
+  constexpr void operator()(T&... v) {
+    (add(v), ...);
+  }
+  std::size_t size = 0;
+  bool fixed = true;
+
+ private:
+  template <class T>
+  constexpr void add(T& v) {
+    if constexpr (std::is_same_v<T, Signal> || std::is_same_v<T, bool>) {
+      size += 1;
+    } else if constexpr (std::is_enum_v<T>) {
+      size += sizeof(std::underlying_type_t<T>);
+    } else if constexpr (std::is_arithmetic_v<T>) {
+      size += sizeof(T);
+    } else if constexpr (requires { std::tuple_size<T>::value; typename T::value_type; }) {
+      for (auto& e : v) add(e);
+    } else if constexpr (requires { v.size(); v.resize(0); typename T::value_type; }) {
+      fixed = false;
+    } else {
+      serialize(*this, v);
+    }
+  }
+};
+template <class T>
+std::size_t fixed_size() {
+  static const std::size_t size = [] {
+    T v{};
+    SizeWalk w;
+    w(v);
+    return w.fixed ? w.size : 0;
+  }();
+  return size;
+}
+}  // namespace detail
+
+/// Reads values back from bytes made by Encoder.
+using Decoder = detail::DecodeWalk<true>;
+
 /// The bytes of `v`.
 template <class T>
 std::vector<std::uint8_t> encode(const T& v) {
@@ -196,6 +247,15 @@ std::vector<std::uint8_t> encode(const T& v) {
 /// Decodes `bytes` into `v`; throws DecodeError if they are short or too long.
 template <class T>
 void decode(std::span<const std::uint8_t> bytes, T& v) {
+  if constexpr (std::is_default_constructible_v<T>) {
+    // A type of fixed size (most messages): one check of the size, then no more.
+    const std::size_t fixed = detail::fixed_size<T>();
+    if (fixed != 0 && bytes.size() == fixed) {
+      detail::DecodeWalk<false> d(bytes);
+      d(v);
+      return;
+    }
+  }
   Decoder d(bytes);
   d(v);
   if (d.remaining() != 0) {

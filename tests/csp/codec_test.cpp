@@ -48,3 +48,31 @@ TEST_CASE("short or overlong bytes are refused") {
   std::vector<std::uint8_t> v;
   CHECK_THROWS_AS(csp::decode(absurd, v), csp::DecodeError);
 }
+
+namespace {
+struct Fixed {  // no container: every value encodes to the same 1 + 8 + 3 × 4 + 1 bytes
+  bool on = false;
+  double t = 0;
+  std::array<float, 3> p{};
+  Mode mode = Mode::off;
+  bool operator==(const Fixed&) const = default;
+};
+template <class Ar>
+void serialize(Ar& ar, Fixed& f) {
+  ar(f.on, f.t, f.p, f.mode);
+}
+}  // namespace
+
+TEST_CASE("a struct of fixed size round-trips, and short or long bytes of it are still refused") {
+  const Fixed f{true, -3.5, {1.f, 2.f, -0.25f}, Mode::on};
+  const auto bytes = csp::encode(f);
+  CHECK(bytes.size() == 22);
+  Fixed back;
+  csp::decode(bytes, back);
+  CHECK(back == f);
+  CHECK_THROWS_WITH_AS(csp::decode(std::span(bytes).first(21), back),
+                       "decode: message truncated: needed 1 more bytes at offset 21 of 21", csp::DecodeError);
+  auto longer = bytes;
+  longer.push_back(0);
+  CHECK_THROWS_WITH_AS(csp::decode(longer, back), "decode: 1 bytes left over of 23", csp::DecodeError);
+}
