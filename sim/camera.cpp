@@ -13,6 +13,9 @@
 #include <string>
 #include <cmath>
 #include <cstring>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace sim {
 
@@ -118,10 +121,20 @@ std::shared_ptr<const cv::Mat> Camera::noise() const {
 }
 
 namespace {
-// row[i] = saturate(row[i] + noise[i]) for n pixels: a loop the compiler turns into
-// vector instructions (sim/CMakeLists.txt asks for them on this file).
+// row[i] = saturate(row[i] + noise[i]) for n pixels. With SSE2, 16 pixels at a time
+// by one signed saturating add: row - 128 (the top bit flipped) as a signed byte, plus
+// the noise, saturated to [-128, 127], is exactly the clamp to [0, 255] shifted by 128.
 void add_noise(std::uint8_t* __restrict row, const std::int8_t* __restrict noise, int n) {
-  for (int x = 0; x < n; ++x) {
+  int x = 0;
+#if defined(__SSE2__)
+  const __m128i bias = _mm_set1_epi8(static_cast<char>(0x80));
+  for (; x + 16 <= n; x += 16) {
+    const __m128i r = _mm_xor_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(row + x)), bias);
+    const __m128i v = _mm_adds_epi8(r, _mm_loadu_si128(reinterpret_cast<const __m128i*>(noise + x)));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(row + x), _mm_xor_si128(v, bias));
+  }
+#endif
+  for (; x < n; ++x) {
     const std::int16_t v = static_cast<std::int16_t>(row[x] + noise[x]);
     row[x] = static_cast<std::uint8_t>(std::clamp<std::int16_t>(v, 0, 255));
   }
