@@ -49,8 +49,13 @@ void draw_ellipse(cv::Mat& img, double u, double v, double ax, double ay, int gr
     }
     // Pixels inside every chord are wholly covered; only the edges need the sum.
     const double inner_lo = *std::max_element(lo, lo + kSub), inner_hi = *std::min_element(hi, hi + kSub);
+    // Pixels outside every chord stay as they are: visit only those the chords reach.
+    const double outer_lo = *std::min_element(lo, lo + kSub), outer_hi = *std::max_element(hi, hi + kSub);
+    if (!(outer_hi > outer_lo)) continue;  // the ellipse misses this row
+    const int from = std::max(x0, static_cast<int>(std::floor(outer_lo + 0.5)));
+    const int to = std::min(x1, static_cast<int>(std::ceil(outer_hi - 0.5)));
     std::uint8_t* row = img.ptr<std::uint8_t>(y);
-    for (int x = x0; x <= x1; ++x) {
+    for (int x = from; x <= to; ++x) {
       int value = grey;
       if (x - 0.5 < inner_lo || x + 0.5 > inner_hi) {
         double covered = 0;
