@@ -26,6 +26,8 @@ add_test(NAME "tools/commstime runs and writes a valid Chrome trace"
 add_test(NAME "tools/a bad option is one line on stderr and exit status 2"
   COMMAND sh -c "out=$($<TARGET_FILE:patchpanel> commstime --loops 0 2>&1); st=$?; echo \"$out\"; [ $st -eq 2 ] && [ $(echo \"$out\" | wc -l) -eq 1 ]")
 add_test(NAME "tools/the README example runs" COMMAND $<TARGET_FILE:example>)
+add_test(NAME "tools/the Figure 2 picture is a PNG of three 420-pixel panels"
+  COMMAND sh -c "$<TARGET_FILE:patchpanel> run ${PROJECT_SOURCE_DIR}/topology/yale_juggler.toml --duration 2 --quiet --figure fig2.png && python3 -c \"import struct; b = open('fig2.png', 'rb').read(); assert b[:8] == bytes([137, 80, 78, 71, 13, 10, 26, 10]) and b[12:16] == b'IHDR', 'not a PNG'; w, h = struct.unpack('>II', b[16:24]); assert (w, h) == (1460, 520), (w, h)\"")
 add_test(NAME "tools/a trace of a run on several threads is refused in one line, exit status 2"
   COMMAND sh -c "out=$($<TARGET_FILE:patchpanel> run ${PROJECT_SOURCE_DIR}/topology/yale_juggler.toml --clock realtime --threads 0 --trace t.json --duration 1 2>&1); st=$?; echo \"$out\"; [ $st -eq 2 ] && [ $(echo \"$out\" | wc -l) -eq 1 ]")
 

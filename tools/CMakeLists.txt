@@ -3,8 +3,9 @@ add_library(demos commstime.cpp)
 target_link_libraries(demos PUBLIC csp)
 
 find_package(nlohmann_json 3 REQUIRED)
+find_package(PNG REQUIRED)
 add_executable(patchpanel patchpanel.cpp juggle.cpp)
-target_link_libraries(patchpanel PRIVATE demos nodes CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(patchpanel PRIVATE demos nodes CLI11::CLI11 nlohmann_json::nlohmann_json PNG::PNG)
 
 if(benchmark_FOUND)
   add_executable(csp_bench csp_bench.cpp)

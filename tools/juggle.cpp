@@ -3,8 +3,8 @@
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <png.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -27,6 +27,23 @@
 namespace tools {
 
 namespace {
+
+// An 8-bit BGR image as PNG, by libpng's simplified API. (OpenCV's imgcodecs would do it
+// too, but it loads some 120 shared libraries, GDCM's and libheif's among them, whose
+// start-up costs every run of patchpanel about 70 ms.)
+void write_png(const std::string& path, const cv::Mat& bgr) {
+  CV_Assert(bgr.type() == CV_8UC3 && bgr.isContinuous());
+  png_image image{};
+  image.version = PNG_IMAGE_VERSION;
+  image.width = static_cast<png_uint_32>(bgr.cols);
+  image.height = static_cast<png_uint_32>(bgr.rows);
+  image.format = PNG_FORMAT_BGR;
+  if (!png_image_write_to_file(&image, path.c_str(), 0, bgr.data, static_cast<png_int_32>(bgr.step), nullptr)) {
+    const std::string why = image.message;
+    png_image_free(&image);
+    throw std::runtime_error(fmt::format("figure: cannot write '{}': {}", path, why));
+  }
+}
 
 // Virtual time: a signal asks the kernel to stop (request_stop is lock-free).
 csp::Kernel* g_kernel = nullptr;
@@ -99,7 +116,7 @@ void write_figure(const std::string& path, const nodes::Recorder& r, const sim::
                 cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
     cv::putText(img, v.name, {origin.x + 4, origin.y + 14}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   }
-  if (!cv::imwrite(path, img)) throw std::runtime_error(fmt::format("figure: cannot write '{}'", path));
+  write_png(path, img);
 }
 
 }  // namespace
