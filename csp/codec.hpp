@@ -54,6 +54,9 @@ class EncodeWalk {
     (put(v), ...);
   }
   std::size_t size() const { return pos_; }
+  /// Whether the values walked hold no vector or string, so that every value of their
+  /// types encodes to size() bytes.
+  bool fixed() const { return fixed_; }
 
  private:
   template <class T>
@@ -71,6 +74,7 @@ class EncodeWalk {
     } else if constexpr (requires { std::tuple_size<T>::value; typename T::value_type; }) {
       for (const auto& e : v) put(e);  // std::array
     } else if constexpr (requires { v.size(); v.data(); typename T::value_type; }) {
+      fixed_ = false;
       put(static_cast<std::uint32_t>(v.size()));  // std::vector, std::string
       for (const auto& e : v) put(e);
     } else {
@@ -80,6 +84,7 @@ class EncodeWalk {
   }
   std::uint8_t* out_;
   std::size_t pos_ = 0;
+  bool fixed_ = true;
 };
 }  // namespace detail
 
@@ -192,41 +197,14 @@ class DecodeWalk {
 };
 
 /// The size of T's encoding if every value of T has the same (no vector or string
-/// inside), else 0: a walk over a T that counts bytes and refuses containers.
-class SizeWalk {
- public:
-  template <class... T>
-  constexpr void operator()(T&... v) {
-    (add(v), ...);
-  }
-  std::size_t size = 0;
-  bool fixed = true;
-
- private:
-  template <class T>
-  constexpr void add(T& v) {
-    if constexpr (std::is_same_v<T, Signal> || std::is_same_v<T, bool>) {
-      size += 1;
-    } else if constexpr (std::is_enum_v<T>) {
-      size += sizeof(std::underlying_type_t<T>);
-    } else if constexpr (std::is_arithmetic_v<T>) {
-      size += sizeof(T);
-    } else if constexpr (requires { std::tuple_size<T>::value; typename T::value_type; }) {
-      for (auto& e : v) add(e);
-    } else if constexpr (requires { v.size(); v.resize(0); typename T::value_type; }) {
-      fixed = false;
-    } else {
-      serialize(*this, v);
-    }
-  }
-};
+/// inside), else 0: the counting walk over a T.
 template <class T>
 std::size_t fixed_size() {
   static const std::size_t size = [] {
-    T v{};
-    SizeWalk w;
-    w(v);
-    return w.fixed ? w.size : 0;
+    const T v{};
+    EncodeWalk<false> count(nullptr);
+    count(v);
+    return count.fixed() ? count.size() : 0;
   }();
   return size;
 }

@@ -114,12 +114,13 @@ class EventQueue {
     }
     std::size_t p = head_;  // the first entry after x
     while (p < tail_ && !before(x, near_[p])) ++p;
+    // The right side has room unless the entries end the buffer, and then, as there are
+    // fewer than kNear of them in 2 kNear slots, the left side has.
     if (head_ > 0 && (p - head_ <= tail_ - p || tail_ == near_.size())) {
       for (std::size_t i = head_; i < p; ++i) near_[i - 1] = near_[i];
       --head_;
       near_[p - 1] = x;
     } else {
-      if (tail_ == near_.size()) p -= centre();
       for (std::size_t i = tail_; i > p; --i) near_[i] = near_[i - 1];
       ++tail_;
       near_[p] = x;
@@ -133,8 +134,6 @@ class EventQueue {
     --tail_;
     if (head_ == tail_) head_ = tail_ = kNear;
   }
-  // Moves the entries to the middle of the buffer; returns how far they moved left.
-  std::size_t centre();
 
   // The heap: far_, a binary min-heap; each event knows its index.
   void push_far(const Entry& x);

@@ -47,14 +47,6 @@ const char* priority_name(Priority p) { return p == Priority::high ? "high" : "l
 
 // ---- events ---------------------------------------------------------------------------
 
-std::size_t EventQueue::centre() {
-  const std::size_t n = tail_ - head_, to = (near_.size() - n) / 2, moved = head_ - to;
-  for (std::size_t i = 0; i < n; ++i) near_[to + i] = near_[head_ + i];
-  head_ = to;
-  tail_ = to + n;
-  return moved;
-}
-
 void EventQueue::push_far(const Entry& x) {
   far_.push_back(x);
   sift_up(far_.size() - 1, x);
