@@ -178,7 +178,8 @@ SkipGuard<F> skip(F body = {}) {
 
 namespace detail {
 
-/// The three passes of an ALT over an array of guards (alt.cpp).
+/// The three passes of an ALT over an array of guards (channel.cpp), for the
+/// replicated ALT; AltAwaiter unrolls its own and keeps only the state here.
 class AltRun {
  protected:
   bool pass1(GuardBase* const* g, std::size_t n, bool fair);
