@@ -140,7 +140,7 @@ void encode_into(MessageBytes& out, const T& v) {
 namespace detail {
 /// Reads values back from bytes made by Encoder. Checked: every field's bytes are
 /// checked to be there. Unchecked: the caller has checked the whole message's size
-/// against a type whose encoding has a fixed size (FixedSize below).
+/// against a type whose encoding has a fixed size (fixed_size() below).
 template <bool Checked>
 class DecodeWalk {
  public:

@@ -98,7 +98,7 @@ void ArmDynamics::terms(const Joints& q, const Joints& qd, Mat3& m, Joints& bias
     g = Vec3(c1 * gravity_.x() + s1 * gravity_.y(), c1 * gravity_.y() - s1 * gravity_.x(), gravity_.z());
   }
   const double d2 = arm_.d2_m;
-  const Vec3 a[3] = {Vec3::UnitZ(), Vec3::UnitY(), Vec3(s2, 0, c2)};
+  const Vec3 a3(s2, 0, c2);  // a1 = e_z and a2 = e_y need no vectors
   const Vec3 w2(0, qd[1], qd[0]);                            // ω1 + q̇2 a2
   const Vec3 w3(qd[2] * s2, qd[1], qd[0] + qd[2] * c2);      // + q̇3 a3
   const Vec3 dw2(-qd[0] * qd[1], 0, 0);                      // ȧ2 q̇2 = q̇2 ω1 × a2
@@ -125,7 +125,7 @@ void ArmDynamics::terms(const Joints& q, const Joints& qd, Mat3& m, Joints& bias
     const Mat3& rot = *part.r;
     const Vec3 r = rot * part.p->com_m;  // from the shoulder o2 to the centre of mass
     // Jv's columns: a1 × (o2 + r), a2 × r, a3 × r, with a1 = e_z and a2 = e_y.
-    const Vec3 jv[3] = {Vec3(-(d2 + r.y()), r.x(), 0), Vec3(r.z(), 0, -r.x()), a[2].cross(r)};
+    const Vec3 jv[3] = {Vec3(-(d2 + r.y()), r.x(), 0), Vec3(r.z(), 0, -r.x()), a3.cross(r)};
     // In the body's frame the inertia is diagonal: work there (ω_b = Rᵀ ω) rather than
     // forming R I Rᵀ; Jωᵀ R I Rᵀ Jω = (Rᵀ Jω)ᵀ I (Rᵀ Jω).
     const Vec3& inertia = part.p->inertia_kg_m2;
