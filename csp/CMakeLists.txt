@@ -1,6 +1,9 @@
 # csp: the occam/transputer runtime. Depends on fmt, and on Boost.Asio for the wall clock.
 add_library(csp
   kernel.cpp
+  event.cpp
+  process.cpp
+  deadlock_report.cpp
   channel.cpp
   link.cpp
   trace.cpp

@@ -1,0 +1,118 @@
+// csp/deadlock_report.cpp: the deadlock report: every blocked process, what it waits on, and the wait cycle.
+#include "csp/kernel.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <unordered_map>
+#include <vector>
+
+#include "csp/alt.hpp"
+#include "csp/channel.hpp"
+#include "csp/internal.hpp"
+
+namespace csp {
+
+std::string Kernel::blocked_report() const {
+  // Who holds which channel end, to follow a wait to the process it waits for.
+  std::unordered_map<const ChannelCore*, std::vector<const ProcessState*>> readers, writers;
+  std::vector<const ProcessState*> blocked;
+  std::size_t joining = 0;
+  for (const ProcessState* p = live_head_; p; p = p->live_next_) {
+    for (const PortRef& port : p->ports_) (port.input ? readers : writers)[port.channel].push_back(p);
+    if (p->wait_ == WaitKind::join || p->wait_ == WaitKind::call) {
+      ++joining;
+    } else {
+      blocked.push_back(p);
+    }
+  }
+  std::sort(blocked.begin(), blocked.end(),
+            [](const ProcessState* a, const ProcessState* b) { return a->id_ < b->id_; });
+
+  auto waits_on = [](const ProcessState& p) -> std::string {
+    switch (p.wait_) {
+      case WaitKind::read:
+        return "reading channel '" + static_cast<const ChannelCore*>(p.wait_object_)->name() + "'";
+      case WaitKind::write:
+        return "writing channel '" + static_cast<const ChannelCore*>(p.wait_object_)->name() + "'";
+      case WaitKind::alt: {
+        const auto* a = static_cast<const AltState*>(p.wait_object_);
+        std::string s = "ALT over";
+        bool any = false;
+        for (std::size_t i = 0; i < a->guard_count; ++i) {
+          if (!a->guards[i]->enabled_) continue;
+          s += (any ? ", " : " ") + a->guards[i]->describe();
+          any = true;
+        }
+        return any ? s : "ALT with no enabled guard (STOP)";
+      }
+      case WaitKind::timer: return "waiting for a timer";
+      case WaitKind::compute: return "computing";
+      case WaitKind::none: return "ready";
+      default: return "waiting";
+    }
+  };
+  // The processes `p` waits for: the holders of the other ends of its channels.
+  auto partners = [&](const ProcessState& p) {
+    std::vector<const ProcessState*> out;
+    auto add = [&](const ChannelCore* ch, bool p_reads) {
+      auto& m = p_reads ? writers : readers;
+      auto it = m.find(ch);
+      if (it == m.end()) return;
+      for (const ProcessState* q : it->second) {
+        if (q != &p && q->wait_ != WaitKind::join && q->wait_ != WaitKind::call) out.push_back(q);
+      }
+    };
+    if (p.wait_ == WaitKind::read || p.wait_ == WaitKind::write) {
+      add(static_cast<const ChannelCore*>(p.wait_object_), p.wait_ == WaitKind::read);
+    } else if (p.wait_ == WaitKind::alt) {
+      const auto* a = static_cast<const AltState*>(p.wait_object_);
+      for (std::size_t i = 0; i < a->guard_count; ++i) {
+        const GuardBase* g = a->guards[i];
+        if (!g->enabled_) continue;
+        if (const ChannelCore* ch = g->channel()) add(ch, g->reads());
+      }
+    }
+    return out;
+  };
+
+  std::string r = fmt::format("deadlock at t={}: {} process{} blocked, none can run", format_time(now_),
+                              blocked.size(), blocked.size() == 1 ? "" : "es");
+  for (const ProcessState* p : blocked) {
+    r += fmt::format("\n  process '{}' on processor '{}' ({} priority): {}", p->name(),
+                     p->processor_->name(), priority_name(p->priority_), waits_on(*p));
+  }
+  if (joining) r += fmt::format("\n  ({} more waiting for their PAR branches or calls)", joining);
+
+  // A cycle: depth-first search over the waits-for graph.
+  std::unordered_map<const ProcessState*, int> colour;  // 0 new, 1 on stack, 2 done
+  std::vector<const ProcessState*> stack;
+  std::vector<const ProcessState*> cycle;
+  auto dfs = [&](auto&& self, const ProcessState* p) -> bool {
+    colour[p] = 1;
+    stack.push_back(p);
+    for (const ProcessState* q : partners(*p)) {
+      const int c = colour[q];
+      if (c == 1) {
+        auto it = std::find(stack.begin(), stack.end(), q);
+        cycle.assign(it, stack.end());
+        return true;
+      }
+      if (c == 0 && self(self, q)) return true;
+    }
+    stack.pop_back();
+    colour[p] = 2;
+    return false;
+  };
+  for (const ProcessState* p : blocked) {
+    if (colour[p] == 0 && dfs(dfs, p)) break;
+  }
+  if (!cycle.empty()) {
+    r += "\n  cycle: ";
+    for (const ProcessState* p : cycle) r += "'" + p->name() + "' -> ";
+    r += "'" + cycle.front()->name() + "'";
+  }
+  return r;
+}
+
+}  // namespace csp
