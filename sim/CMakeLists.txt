@@ -18,5 +18,6 @@ target_include_directories(sim SYSTEM PUBLIC ${OPENCV_INCLUDE_DIR})
 target_link_libraries(sim PUBLIC Eigen3::Eigen fmt::fmt
   ${OPENCV_core_LIBRARY} ${OPENCV_imgproc_LIBRARY})
 # The camera's per-pixel loops (noise, threshold, moments) are written for the
-# vectoriser; -O2's "very cheap" cost model leaves them scalar.
-set_source_files_properties(camera.cpp PROPERTIES COMPILE_OPTIONS "-fvect-cost-model=dynamic")
+# vectoriser; GCC's -O2 "very cheap" cost model leaves them scalar (GCC only: clang's
+# -O2 vectoriser already weighs costs, and it refuses the flag).
+set_source_files_properties(camera.cpp PROPERTIES COMPILE_OPTIONS "$<$<CXX_COMPILER_ID:GNU>:-fvect-cost-model=dynamic>")
