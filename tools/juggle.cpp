@@ -92,7 +92,9 @@ void write_figure(const std::string& path, const nodes::Recorder& r, const sim::
   const std::pair<Axis, Axis> panels[3] = {{ax, ay}, {ax, az}, {ay, az}};
   const char* titles[3] = {"(i) X-Y projection", "(ii) X-Z projection", "(iii) Y-Z projection"};
   for (int p = 0; p < 3; ++p) {
-    const auto& [u, v] = panels[p];
+    // References, not a structured binding: clang before 16 cannot capture one in to_px.
+    const Axis& u = panels[p].first;
+    const Axis& v = panels[p].second;
     const cv::Point origin(kMargin + p * (kPanel + kMargin), kMargin);
     auto to_px = [&](const sim::Vec3& x) {
       const double fu = (x[u.index] - u.lo) / (u.hi - u.lo), fv = (x[v.index] - v.lo) / (v.hi - v.lo);
