@@ -1,10 +1,9 @@
-// topology/topology.cpp: parsing, validation and building of topology files.
+// topology/topology.cpp: parsing and validation of topology files (building: network.cpp).
 #include "topology/topology.hpp"
 
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <deque>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -15,12 +14,6 @@ namespace {
 
 Where where(const std::string& file, const toml::source_region& s) {
   return {file, static_cast<int>(s.begin.line), static_cast<int>(s.begin.column)};
-}
-
-std::string join(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
-  return s.empty() ? "(none)" : s;
 }
 
 // Reads the tables of an array-of-tables key ([[processor]] and the like).
@@ -61,10 +54,6 @@ double num(const toml::table& t, const char* key, double fallback, double lo, co
 
 const std::set<std::string> kKinds = {"t800", "host"};
 
-csp::ProcessorKind kind_of(const std::string& k) {
-  return k == "host" ? csp::ProcessorKind::host() : csp::ProcessorKind::t800();
-}
-
 // "proc:port" for a link end, or "proc.port" for a channel end.
 std::pair<std::string, std::string> split(const std::string& s, char sep, const Where& w, const std::string& what,
                                           const std::string& example) {
@@ -76,6 +65,16 @@ std::pair<std::string, std::string> split(const std::string& s, char sep, const 
 }
 
 }  // namespace
+
+csp::ProcessorKind kind_of(const std::string& k) {
+  return k == "host" ? csp::ProcessorKind::host() : csp::ProcessorKind::t800();
+}
+
+std::string join(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
+  return s.empty() ? "(none)" : s;
+}
 
 std::string Registry::names() const {
   std::vector<std::string> v;
@@ -300,198 +299,6 @@ Topology parse(const std::string& source, const std::string& file, const Registr
     t.scenario_where = where(file, s->source());
   }
   return t;
-}
-
-// ---- building -------------------------------------------------------------------------------
-
-csp::ChannelCore* Context::channel(const std::string& port, bool input) const {
-  auto it = ports_.find(port);
-  if (it == ports_.end()) {
-    throw Error(spec_->where, fmt::format("process '{}': no {} port '{}' in its type (a registry bug)", spec_->name,
-                                          input ? "input" : "output", port));
-  }
-  return it->second;
-}
-
-Where Context::param_place(const std::string& key) const {
-  auto it = spec_->param_where.find(key);
-  return it == spec_->param_where.end() ? spec_->params_where : it->second;
-}
-
-double Context::number(const std::string& key, double fallback, double lo, double hi) const {
-  const toml::node* n = spec_->params.get(key);
-  if (!n) return fallback;
-  const Where w = param_place(key);
-  const auto v = n->value<double>();
-  if (!v) throw Error(w, fmt::format("process '{}' parameter '{}' must be a number", spec_->name, key));
-  if (*v < lo || *v > hi) {
-    throw Error(w, fmt::format("process '{}' parameter '{}' = {} is out of range; valid: {} to {}", spec_->name, key, *v, lo, hi));
-  }
-  return *v;
-}
-
-std::int64_t Context::integer(const std::string& key, std::int64_t fallback, std::int64_t lo, std::int64_t hi) const {
-  return static_cast<std::int64_t>(number(key, static_cast<double>(fallback), static_cast<double>(lo), static_cast<double>(hi)));
-}
-
-bool Context::flag(const std::string& key, bool fallback) const {
-  const toml::node* n = spec_->params.get(key);
-  if (!n) return fallback;
-  const auto v = n->value<bool>();
-  if (!v) throw Error(param_place(key), fmt::format("process '{}' parameter '{}' must be true or false", spec_->name, key));
-  return *v;
-}
-
-Network::Network(csp::Kernel& k, const Topology& t, const Registry& r, void* user)
-    : Network([&k](const std::string&) -> csp::Kernel& { return k; }, t, r, user) {}
-
-Network::Network(const std::function<csp::Kernel&(const std::string&)>& kernel_of, const Topology& t,
-                 const Registry& r, void* user) {
-  std::map<std::string, csp::Kernel*> kernels;
-  for (const auto& p : t.processors) {
-    csp::Kernel& k = kernel_of(p.id);
-    kernels[p.id] = &k;
-    k.add_processor(p.id, kind_of(p.kind));
-  }
-  auto processor = [&](const std::string& id) -> csp::Processor& { return kernels.at(id)->processor(id); };
-  std::map<std::pair<std::string, std::string>, csp::Link*> between;
-  for (const auto& l : t.links) {
-    // A link between kernels belongs to the first; each direction is used by one side only.
-    csp::Link& link = kernels.at(l.a)->connect(processor(l.a), l.port_a, processor(l.b), l.port_b, l.params);
-    between.try_emplace({l.a, l.b}, &link);
-    between.try_emplace({l.b, l.a}, &link);
-  }
-  std::map<std::string, const ProcessSpec*> by_name;
-  for (const auto& p : t.processes) by_name[p.name] = &p;
-  std::map<std::string, Context> contexts;
-  for (const auto& p : t.processes) {
-    Context& c = contexts[p.name];
-    c.spec_ = &p;
-    c.user_ = user;
-  }
-  auto path = [&](const std::string& a, const std::string& b) {
-    // Breadth-first over links: the fewest hops.
-    std::map<std::string, std::string> prev{{a, a}};
-    std::deque<std::string> q{a};
-    while (!q.empty()) {
-      const std::string x = q.front();
-      q.pop_front();
-      if (x == b) break;
-      for (const auto& l : t.links) {
-        for (const auto& [from, to] : {std::pair{l.a, l.b}, std::pair{l.b, l.a}}) {
-          if (from == x && !prev.count(to)) {
-            prev[to] = x;
-            q.push_back(to);
-          }
-        }
-      }
-    }
-    std::vector<std::string> hops;
-    if (!prev.count(b)) return hops;
-    for (std::string x = b; x != a; x = prev[x]) hops.push_back(x);
-    hops.push_back(a);
-    std::reverse(hops.begin(), hops.end());
-    return hops;
-  };
-  for (const auto& c : t.channels) {
-    const ProcessSpec& from = *by_name.at(c.from_process);
-    const ProcessSpec& to = *by_name.at(c.to_process);
-    const PortDecl* decl = nullptr;
-    for (const auto& d : r.find(from.type)->ports) {
-      if (d.name == c.from_port) decl = &d;
-    }
-    const MessageType& m = *decl->type;
-    const std::string name = fmt::format("{}.{}->{}.{}", c.from_process, c.from_port, c.to_process, c.to_port);
-    std::vector<std::string> hops = from.processor == to.processor || c.bus ? std::vector<std::string>{from.processor}
-                                                                            : path(from.processor, to.processor);
-    if (hops.empty()) throw Error(c.where, fmt::format("channel {}: no route between '{}' and '{}'", name, from.processor, to.processor));
-    csp::ChannelCore* first = nullptr;
-    csp::ChannelCore* last = nullptr;
-    for (std::size_t i = 0; i + 1 < hops.size() || (hops.size() == 1 && i == 0); ++i) {
-      csp::Link* link = nullptr;
-      if (hops.size() > 1) {
-        auto it = between.find({hops[i], hops[i + 1]});
-        link = it == between.end() ? nullptr : it->second;
-      }
-      channels_.push_back(m.make_channel(i == 0 ? name : fmt::format("{}#{}", name, i), link));
-      csp::ChannelCore* ch = channels_.back().get();
-      const std::string& writer = hops[i];
-      const std::string& reader = hops.size() > 1 ? hops[i + 1] : to.processor;
-      ch->set_kernels(kernels.at(writer), kernels.at(reader));
-      if (last) {  // a store-and-forward hop on processor hops[i]
-        kernels.at(hops[i])->spawn(processor(hops[i]), m.forward(last, ch).at(csp::Priority::high),
-                                   fmt::format("forward {} on {}", name, hops[i]));
-        ++processes_;
-      }
-      if (!first) first = ch;
-      last = ch;
-      if (hops.size() == 1) break;
-    }
-    if (c.buffer != ChannelSpec::Buffer::none) {
-      channels_.push_back(m.make_channel(name + " (buffered)", nullptr));
-      csp::ChannelCore* out = channels_.back().get();
-      csp::Process b = c.buffer == ChannelSpec::Buffer::overwrite ? m.overwrite(last, out)
-                       : c.buffer == ChannelSpec::Buffer::latest  ? m.latest(last, out)
-                                                                  : m.fifo(last, out, c.capacity);
-      kernels.at(to.processor)->spawn(processor(to.processor), std::move(b).at(csp::Priority::high), fmt::format("buffer {}", name));
-      ++processes_;
-      last = out;
-    }
-    contexts[c.from_process].ports_[c.from_port] = first;
-    contexts[c.to_process].ports_[c.to_port] = last;
-  }
-  for (const auto& p : t.processes) {
-    Context& c = contexts[p.name];
-    csp::Kernel& k = *kernels.at(p.processor);
-    k.spawn(processor(p.processor), r.find(p.type)->make(c).at(p.priority), p.name);
-    ++processes_;
-  }
-}
-
-std::string summary(const Topology& t) {
-  std::string s = fmt::format("{}: {} processors, {} links, {} processes, {} channels, routing {}\n",
-                              t.name.empty() ? t.file : t.name, t.processors.size(), t.links.size(), t.processes.size(),
-                              t.channels.size(), t.strict_routing ? "strict" : "store-and-forward");
-  for (const auto& p : t.processors) {
-    std::vector<std::string> links, procs;
-    for (const auto& l : t.links) {
-      if (l.a == p.id) links.push_back(fmt::format("{}->{}:{}", l.port_a, l.b, l.port_b));
-      if (l.b == p.id) links.push_back(fmt::format("{}->{}:{}", l.port_b, l.a, l.port_a));
-    }
-    for (const auto& q : t.processes) {
-      if (q.processor == p.id) procs.push_back(q.name);
-    }
-    s += fmt::format("  {:<6} {:<5} links [{}]  processes [{}]\n", p.id, p.kind, join(links), join(procs));
-  }
-  return s;
-}
-
-std::string dot(const Topology& t, const Registry&) {
-  std::string s = fmt::format("// {}: processors, their links and the processes placed on them\ngraph network {{\n", t.name);
-  s += "  graph [rankdir=LR, fontname=\"Helvetica\"];\n  node [shape=record, fontname=\"Helvetica\", fontsize=10];\n";
-  for (const auto& p : t.processors) {
-    std::string procs;
-    for (const auto& q : t.processes) {
-      if (q.processor == p.id) procs += "\\n" + q.name;
-    }
-    s += fmt::format("  \"{}\" [label=\"{{{} ({})|{}}}\"{}];\n", p.id, p.id, p.kind, procs.empty() ? "" : procs.substr(2),
-                     p.kind == "host" ? ", style=dashed" : "");
-  }
-  for (const auto& l : t.links) {
-    s += fmt::format("  \"{}\" -- \"{}\" [taillabel=\"{}\", headlabel=\"{}\", fontsize=8];\n", l.a, l.b, l.port_a, l.port_b);
-  }
-  // Channels that take no link: the cameras' pixel buses and the motors' interfaces.
-  std::map<std::string, const ProcessSpec*> by_name;
-  for (const auto& p : t.processes) by_name[p.name] = &p;
-  std::set<std::pair<std::string, std::string>> bus;
-  for (const auto& c : t.channels) {
-    const std::string& a = by_name.at(c.from_process)->processor;
-    const std::string& b = by_name.at(c.to_process)->processor;
-    if (c.bus && !bus.count({b, a})) bus.insert({a, b});
-  }
-  for (const auto& [a, b] : bus) s += fmt::format("  \"{}\" -- \"{}\" [style=dotted, color=gray40];\n", a, b);
-  s += "}\n";
-  return s;
 }
 
 }  // namespace topology

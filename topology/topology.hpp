@@ -186,6 +186,11 @@ class Network {
   std::size_t processes_ = 0;
 };
 
+/// The CPU model of a processor kind named in a file ("t800" or "host").
+csp::ProcessorKind kind_of(const std::string& kind);
+/// "a, b, c" (or "(none)"), for messages.
+std::string join(const std::vector<std::string>& v);
+
 /// A one-paragraph summary of a topology (for `patchpanel topo`).
 std::string summary(const Topology& t);
 /// Graphviz DOT: processors as clusters of their processes, links as edges (Figure 4).
