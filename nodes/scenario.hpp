@@ -1,0 +1,33 @@
+// nodes/scenario.hpp: the world a run of the juggler starts in, read from a topology
+// file's [scenario] table (docs/juggler.md).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "sim/params.hpp"
+#include "sim/types.hpp"
+#include "topology/topology.hpp"
+
+namespace nodes {
+
+/// An impulse on the ball in flight.
+struct Perturbation {
+  double t_s;
+  sim::Vec3 dv_m_s;
+};
+
+/// The scenario: the world's parameters and where the ball starts (docs/juggler.md).
+struct Scenario {
+  sim::PlantParams plant = sim::default_params();
+  sim::Vec3 ball_start_m{0.5, 0.0, 0.68};
+  sim::Vec3 ball_velocity_m_s{0, 0, 0};
+  sim::Joints home_q{0, 0, 0};            // filled from the target by default
+  double reserve_after_s = 1.0;           // a dropped ball is served again after this
+  std::vector<Perturbation> perturbations;
+};
+
+/// Reads a topology file's [scenario] table (plus the seed) into a Scenario.
+Scenario scenario_from(const topology::Topology& t, std::uint64_t seed);
+
+}  // namespace nodes
