@@ -17,6 +17,25 @@ set(PATCHPANEL_SANITIZE "" CACHE STRING "sanitizers to build with, e.g. address,
 if(PATCHPANEL_SANITIZE)
   add_compile_options(-fsanitize=${PATCHPANEL_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${PATCHPANEL_SANITIZE})
+  # clang before 17 cannot compile a coroutine template with -fsanitize=function (part of
+  # undefined): "error: Cannot represent a difference across sections", llvm bug 49689
+  # (https://github.com/llvm/llvm-project/issues/49689); csp's buffers and forwarders
+  # are such templates. The check is of calls through mistyped function pointers.
+  if(CMAKE_CXX_COMPILER_ID MATCHES "Clang" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 17
+     AND PATCHPANEL_SANITIZE MATCHES "undefined|function")
+    add_compile_options(-fno-sanitize=function)
+  endif()
+endif()
+# -DPATCHPANEL_FUZZ=ON (clang only) adds the libFuzzer harnesses (tests/fuzz/) and builds
+# everything with libFuzzer's coverage instrumentation; `tools/dev fuzz` sets it up with
+# address,undefined above.
+option(PATCHPANEL_FUZZ "build the libFuzzer harnesses (clang)" OFF)
+if(PATCHPANEL_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "PATCHPANEL_FUZZ needs clang (libFuzzer) but the C++ compiler is ${CMAKE_CXX_COMPILER_ID}; "
+                        "configure a fresh build directory with CC=clang CXX=clang++")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 add_compile_options(-Wall -Wextra)
 
@@ -36,3 +55,6 @@ add_subdirectory(tools)
 
 enable_testing()
 add_subdirectory(tests)
+if(PATCHPANEL_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()

@@ -1,0 +1,61 @@
+// tests/fuzz/topology_fuzz.cpp: libFuzzer harness for the topology loader.
+//
+// Each input is a topology file. It goes through everything `patchpanel topo` and
+// `patchpanel run` do before the first process runs: parse and validate against the
+// juggler's registry, read the scenario, print the summary and the DOT, and build the
+// network on a kernel (processes created, none run).
+//
+// A refusal is the loader's job, not a finding: topology::Error, one line starting with
+// the file's name. Everything else is a finding: a crash, a sanitizer report, any other
+// exception (the commands would print it as an internal error), a hang (-timeout) or
+// a huge allocation (-rss_limit_mb, -malloc_limit_mb). tools/dev fuzz runs it with the
+// seeds and the dictionary beside this file.
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+#include <string>
+
+#include "csp/csp.hpp"
+#include "nodes/juggler.hpp"
+#include "nodes/scenario.hpp"
+#include "topology/topology.hpp"
+
+namespace {
+
+// Built once: a Registry holds pointers into itself, so it lives where it is made.
+const topology::Registry& juggler_registry() {
+  static const topology::Registry* r = [] {
+    auto* reg = new topology::Registry;
+    nodes::register_juggler(*reg);
+    return reg;
+  }();
+  return *r;
+}
+
+constexpr const char* kFile = "fuzz.toml";
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  const topology::Registry& registry = juggler_registry();
+  const std::string text(reinterpret_cast<const char*>(data), size);
+  try {
+    const topology::Topology t = topology::parse(text, kFile, registry);
+    (void)topology::summary(t);
+    (void)topology::dot(t, registry);
+    auto run = std::make_unique<nodes::JugglerRun>();
+    run->scenario = nodes::scenario_from(t, /*seed=*/1);
+    csp::Kernel k(/*seed=*/1);
+    topology::Network net(k, t, registry, run.get());
+  } catch (const topology::Error& e) {
+    // A refusal must name the file first, as every message of the loader does.
+    const std::string m = e.what();
+    if (m.rfind(kFile, 0) != 0) {
+      std::fprintf(stderr, "topology_fuzz: a refusal that does not start with '%s': %s\n", kFile, m.c_str());
+      std::abort();
+    }
+  }
+  return 0;
+}
