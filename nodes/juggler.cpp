@@ -408,6 +408,7 @@ Process logger(In<ControlLog> control, In<BallEstimate> estimate, JugglerRun* ru
 
 void register_juggler(topology::Registry& r) {
   using topology::Context;
+  using topology::ParamDecl;
   using topology::PortDecl;
   const auto* field = &r.message<FieldScene>("FieldScene");
   const auto* centroid = &r.message<ImageCentroid>("ImageCentroid");
@@ -420,6 +421,8 @@ void register_juggler(topology::Registry& r) {
   const auto* torque = &r.message<TorqueCommand>("TorqueCommand");
   const auto* clog = &r.message<ControlLog>("ControlLog");
   auto run_of = [](Context& c) { return static_cast<JugglerRun*>(c.user()); };
+  // The scenario is checked with the rest of the file, before anything is built.
+  r.set_scenario_check([](const topology::Topology& t) { scenario_from(t, 1); });
 
   r.add({"plant", "the physical world: ball, arm, motors, encoders, cameras",
          {{"field_l0", false, field}, {"field_l1", false, field}, {"field_r0", false, field}, {"field_r1", false, field},
@@ -435,11 +438,12 @@ void register_juggler(topology::Registry& r) {
   r.add({"pixel_processor", "a CYCLOPS memory board: windowed first-moment centroid of every other field",
          {{"field", true, field}, {"hint_in", true, centroid}, {"hint_out", false, centroid}, {"centroid", false, centroid}},
          [=](Context& c) {
-           sim::Camera(run_of(c)->scenario.plant.cameras.at(static_cast<std::size_t>(c.integer("camera", 0, 0, 1)))).prepare();
+           sim::Camera(run_of(c)->scenario.plant.cameras.at(static_cast<std::size_t>(c.integer("camera", 0)))).prepare();
            return pixel_processor(c.in<FieldScene>("field"), c.in<ImageCentroid>("hint_in"), c.out<ImageCentroid>("hint_out"),
-                                  c.out<ImageCentroid>("centroid"), static_cast<std::uint32_t>(c.integer("camera", 0, 0, 1)),
-                                  c.number("threshold", 128, 1, 254), run_of(c));
-         }});
+                                  c.out<ImageCentroid>("centroid"), static_cast<std::uint32_t>(c.integer("camera", 0)),
+                                  c.number("threshold", 128), run_of(c));
+         },
+         {ParamDecl::integer("camera", 0, 1), ParamDecl::number("threshold", 1, 254)}});
   r.add({"triangulator", "stereo triangulation (13) of each field's pair of centroids",
          {{"left0", true, centroid}, {"left1", true, centroid}, {"right0", true, centroid}, {"right1", true, centroid},
           {"measurement", false, meas}},
@@ -451,12 +455,14 @@ void register_juggler(topology::Registry& r) {
          {{"measurement", true, meas}, {"estimate", false, est}, {"log", false, est}},
          [=](Context& c) {
            BallObserver::Params p;
-           p.alpha = c.number("alpha", p.alpha, 0, 1);
-           p.beta = c.number("beta", p.beta, 0, 2);
-           p.reacquire_m = c.number("reacquire_m", p.reacquire_m, 0.001, 1);
+           p.alpha = c.number("alpha", p.alpha);
+           p.beta = c.number("beta", p.beta);
+           p.reacquire_m = c.number("reacquire_m", p.reacquire_m);
            return observer(c.in<BallMeasurement>("measurement"), c.out<BallEstimate>("estimate"), c.out<BallEstimate>("log"), p,
                            c.flag("predictor", true), run_of(c)->scenario.plant.gravity.magnitude_m_s2);
-         }});
+         },
+         {ParamDecl::number("alpha", 0, 1), ParamDecl::number("beta", 0, 2), ParamDecl::number("reacquire_m", 0.001, 1),
+          ParamDecl::flag("predictor")}});
   r.add({"interpolator", "steps 60 Hz estimates up to 1 kHz with the flight model",
          {{"estimate", true, est}, {"state", false, est}},
          [=](Context& c) {
@@ -468,20 +474,23 @@ void register_juggler(topology::Registry& r) {
          [=](Context& c) {
            const sim::PlantParams& pp = run_of(c)->scenario.plant;
            const double alpha = pp.ball.restitution;
-           MirrorParams m{c.number("kappa0", (1 - alpha) / (1 + alpha), -2, 2), c.number("kappa1", -0.04, -1, 1),
-                          c.number("kappa00", -0.18, -5, 5), c.number("kappa01", -0.17, -5, 5), c.number("kappa10", 0.09, -5, 5),
-                          c.number("kappa11", 0.085, -5, 5), pp.target_apex_m, pp.ball.radius_m, pp.gravity.magnitude_m_s2};
+           MirrorParams m{c.number("kappa0", (1 - alpha) / (1 + alpha)), c.number("kappa1", -0.04),
+                          c.number("kappa00", -0.18), c.number("kappa01", -0.17), c.number("kappa10", 0.09),
+                          c.number("kappa11", 0.085), pp.target_apex_m, pp.ball.radius_m, pp.gravity.magnitude_m_s2};
            return mirror(c.in<BallEstimate>("state"), c.out<Reference>("reference_fb"), c.out<Reference>("reference_ff"), m,
                          {pp.arm.d2_m, pp.arm.dg_m});
-         }});
+         },
+         {ParamDecl::number("kappa0", -2, 2), ParamDecl::number("kappa1", -1, 1), ParamDecl::number("kappa00", -5, 5),
+          ParamDecl::number("kappa01", -5, 5), ParamDecl::number("kappa10", -5, 5), ParamDecl::number("kappa11", -5, 5)}});
   r.add({"model_based", "the model-based part of (22), M q̈_d + C q̇ + G, at 400 Hz",
          {{"reference", true, ref}, {"arm", true, arm}, {"feedforward", false, ffw}},
          [=](Context& c) {
            const sim::PlantParams& pp = run_of(c)->scenario.plant;
            return model_based(c.in<Reference>("reference"), c.in<ArmSample>("arm"), c.out<Feedforward>("feedforward"),
-                              c.number("rate_hz", 400, 1, 10000), sim::ArmDynamics(pp.arm, sim::Vec3(0, 0, -pp.gravity.magnitude_m_s2)),
+                              c.number("rate_hz", 400), sim::ArmDynamics(pp.arm, sim::Vec3(0, 0, -pp.gravity.magnitude_m_s2)),
                               run_of(c)->scenario.home_q);
-         }});
+         },
+         {ParamDecl::number("rate_hz", 1, 10000)}});
   r.add({"feedback", "the feedback part of (22) at 1 kHz",
          {{"reference", true, ref}, {"feedforward", true, ffw}, {"joint0", true, joint}, {"joint1", true, joint},
           {"joint2", true, joint}, {"torque0", false, torque}, {"torque1", false, torque}, {"torque2", false, torque},
@@ -489,19 +498,21 @@ void register_juggler(topology::Registry& r) {
          [=](Context& c) {
            const Scenario& sc = run_of(c)->scenario;
            const sim::ArmDynamics model(sc.plant.arm, sim::Vec3(0, 0, -sc.plant.gravity.magnitude_m_s2));
-           const FeedbackGains g = feedback_gains(model, sc.home_q, c.number("omega_rad_s", 40, 1, 1000), c.number("zeta", 1.0, 0, 10));
+           const FeedbackGains g = feedback_gains(model, sc.home_q, c.number("omega_rad_s", 40), c.number("zeta", 1.0));
            return feedback(c.in<Reference>("reference"), c.in<Feedforward>("feedforward"),
                            {c.in<JointSample>("joint0"), c.in<JointSample>("joint1"), c.in<JointSample>("joint2")},
                            {c.out<TorqueCommand>("torque0"), c.out<TorqueCommand>("torque1"), c.out<TorqueCommand>("torque2")},
                            c.out<ArmSample>("arm"), c.out<ControlLog>("log"), g, sc.home_q, &run_of(c)->recorder);
-         }});
+         },
+         {ParamDecl::number("omega_rad_s", 1, 1000), ParamDecl::number("zeta", 0, 10)}});
   r.add({"actuator", "one joint's actuator node with its safety interlocks (§4.5)",
          {{"command", true, torque}, {"sensor", true, joint}, {"state", false, joint}, {"motor", false, torque}},
          [=](Context& c) {
            return actuator(c.in<TorqueCommand>("command"), c.in<JointSample>("sensor"), c.out<JointSample>("state"),
-                           c.out<TorqueCommand>("motor"), static_cast<int>(c.integer("joint", 0, 0, 2)),
-                           c.number("watchdog_ms", 5, 1, 1000), run_of(c));
-         }});
+                           c.out<TorqueCommand>("motor"), static_cast<int>(c.integer("joint", 0)),
+                           c.number("watchdog_ms", 5), run_of(c));
+         },
+         {ParamDecl::integer("joint", 0, 2), ParamDecl::number("watchdog_ms", 1, 1000)}});
   r.add({"logger", "the user interface's logger", {{"control", true, clog}, {"estimate", true, est}},
          [=](Context& c) { return logger(c.in<ControlLog>("control"), c.in<BallEstimate>("estimate"), run_of(c)); }});
 }

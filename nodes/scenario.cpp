@@ -10,58 +10,98 @@ namespace nodes {
 using sim::Vec3;
 
 namespace {
-sim::Vec3 vec3(const toml::table& t, const char* key, sim::Vec3 fallback, const topology::Topology& topo) {
+
+topology::Where place(const topology::Topology& topo, const toml::node& n) {
+  return {topo.file, static_cast<int>(n.source().begin.line), static_cast<int>(n.source().begin.column)};
+}
+
+// Every number of the scenario is finite and in its range, or the file is refused.
+double checked(const toml::node& n, const std::string& what, double lo, double hi, const topology::Topology& topo) {
+  if (!n.is_number()) throw topology::Error(place(topo, n), fmt::format("scenario {} must be a number", what));
+  const double v = *n.value<double>();
+  if (!(v >= lo && v <= hi)) {  // NaN fails both
+    throw topology::Error(place(topo, n), fmt::format("scenario {} = {} is out of range; valid: {} to {}", what, v, lo, hi));
+  }
+  return v;
+}
+
+// `in` names the table inside [scenario] the key is in ("perturbation "), if any.
+double number(const toml::table& t, const char* key, double fallback, double lo, double hi, const topology::Topology& topo,
+              const char* in = "") {
+  const toml::node* n = t.get(key);
+  return n ? checked(*n, fmt::format("{}'{}'", in, key), lo, hi, topo) : fallback;
+}
+
+// Three numbers, the i-th in [lo[i], hi[i]].
+sim::Vec3 vec3(const toml::table& t, const char* key, sim::Vec3 fallback, const Vec3& lo, const Vec3& hi,
+               const topology::Topology& topo, const char* in = "") {
   const toml::node* n = t.get(key);
   if (!n) return fallback;
   const toml::array* a = n->as_array();
-  if (!a || a->size() != 3 || !(*a)[0].value<double>() || !(*a)[1].value<double>() || !(*a)[2].value<double>()) {
-    throw topology::Error({topo.file, static_cast<int>(n->source().begin.line), static_cast<int>(n->source().begin.column)},
-                          fmt::format("scenario '{}' must be three numbers, like [0.5, 0.0, 0.68]", key));
+  if (!a || a->size() != 3) {
+    throw topology::Error(place(topo, *n), fmt::format("scenario {}'{}' must be three numbers, like [0.5, 0.0, 0.68]", in, key));
   }
-  return {*(*a)[0].value<double>(), *(*a)[1].value<double>(), *(*a)[2].value<double>()};
-}
-double number(const toml::table& t, const char* key, double fallback, const topology::Topology& topo) {
-  const toml::node* n = t.get(key);
-  if (!n) return fallback;
-  const auto v = n->value<double>();
-  if (!v) {
-    throw topology::Error({topo.file, static_cast<int>(n->source().begin.line), static_cast<int>(n->source().begin.column)},
-                          fmt::format("scenario '{}' must be a number", key));
+  sim::Vec3 v;
+  for (int i = 0; i < 3; ++i) {
+    v[i] = checked((*a)[static_cast<std::size_t>(i)], fmt::format("{}'{}'[{}]", in, key, i), lo[i], hi[i], topo);
   }
-  return *v;
+  return v;
 }
+
+Vec3 all(double x) { return {x, x, x}; }
+
+// The longest run, s (patchpanel run --duration): an impulse later than that never comes.
+constexpr double kLongestRun_s = 1e7;
+
 }  // namespace
 
 Scenario scenario_from(const topology::Topology& t, std::uint64_t seed) {
   Scenario s;
   const toml::table& sc = t.scenario;
+  topology::check_keys(sc,
+                       {"target_apex_m", "ball_start_m", "ball_velocity_m_s", "paddle_noise_rad", "gravity_tilt_rad",
+                        "pixel_noise", "reserve_after_s", "perturbations", "home_q"},
+                       t.file, "[scenario]");
   sim::PlantParams& p = s.plant;
   p.seed = seed;
-  p.target_apex_m = vec3(sc, "target_apex_m", p.target_apex_m, t);
-  p.paddle.normal_noise_rad = number(sc, "paddle_noise_rad", p.paddle.normal_noise_rad, t);
-  p.gravity.tilt_rad = number(sc, "gravity_tilt_rad", p.gravity.tilt_rad, t);
-  for (auto& c : p.cameras) c.pixel_noise = number(sc, "pixel_noise", c.pixel_noise, t);
-  s.ball_start_m = vec3(sc, "ball_start_m", p.target_apex_m, t);
-  s.ball_velocity_m_s = vec3(sc, "ball_velocity_m_s", sim::Vec3::Zero(), t);
-  s.reserve_after_s = number(sc, "reserve_after_s", s.reserve_after_s, t);
-  if (const toml::array* a = sc["perturbations"].as_array()) {
-    for (const toml::node& n : *a) {
-      const toml::table* e = n.as_table();
-      if (!e) continue;
-      s.perturbations.push_back({number(*e, "t_s", 0, t), vec3(*e, "dv_m_s", sim::Vec3::Zero(), t)});
+  // Positions within 10 m of the base, speeds under 100 m/s: the arm reaches about 1 m.
+  p.target_apex_m = vec3(sc, "target_apex_m", p.target_apex_m, all(-10), all(10), t);
+  p.paddle.normal_noise_rad = number(sc, "paddle_noise_rad", p.paddle.normal_noise_rad, 0, 0.2, t);
+  p.gravity.tilt_rad = number(sc, "gravity_tilt_rad", p.gravity.tilt_rad, 0, 0.2, t);
+  for (auto& c : p.cameras) c.pixel_noise = number(sc, "pixel_noise", c.pixel_noise, 0, 255, t);
+  s.ball_start_m = vec3(sc, "ball_start_m", p.target_apex_m, all(-10), all(10), t);
+  s.ball_velocity_m_s = vec3(sc, "ball_velocity_m_s", sim::Vec3::Zero(), all(-100), all(100), t);
+  s.reserve_after_s = number(sc, "reserve_after_s", s.reserve_after_s, 0, 1e6, t);
+  if (const toml::node* n = sc.get("perturbations")) {
+    const toml::array* a = n->as_array();
+    if (!a) {
+      throw topology::Error(place(t, *n), "scenario 'perturbations' must be an array of tables, like [{ t_s = 10, dv_m_s = [0.3, 0, 0] }]");
+    }
+    for (const toml::node& e : *a) {
+      const toml::table* x = e.as_table();
+      if (!x || !x->get("t_s") || !x->get("dv_m_s")) {
+        throw topology::Error(place(t, e), "each scenario perturbation must be a table with t_s and dv_m_s, like { t_s = 10, dv_m_s = [0.3, 0, 0] }");
+      }
+      topology::check_keys(*x, {"t_s", "dv_m_s"}, t.file, "a scenario perturbation");
+      s.perturbations.push_back({number(*x, "t_s", 0, 0, kLongestRun_s, t, "perturbation "),
+                                 vec3(*x, "dv_m_s", Vec3::Zero(), all(-100), all(100), t, "perturbation ")});
     }
   }
+  // What the plant's own check finds wrong here comes from the target (where the cameras
+  // must see it): point there.
+  const toml::node* target = sc.get("target_apex_m");
+  const topology::Where target_where = target ? place(t, *target) : t.scenario_where;
   try {
     p.validate();
   } catch (const std::invalid_argument& e) {
-    throw topology::Error(t.scenario_where, e.what());
+    throw topology::Error(target_where, e.what());
   }
   // Home: the paddle horizontal under the target, where the ball is first met.
   const sim::ArmGeometry geo{p.arm.d2_m, p.arm.dg_m};
   const Vec3 under(p.target_apex_m.x(), p.target_apex_m.y(), p.arm.dg_m);
   const auto ik = sim::inverse_kinematics(geo, under, 0.0);
-  if (!ik) throw topology::Error(t.scenario_where, "scenario target_apex_m is out of the arm's reach");
-  s.home_q = vec3(sc, "home_q", ik->q, t);
+  if (!ik) throw topology::Error(target_where, "scenario target_apex_m is out of the arm's reach");
+  s.home_q = vec3(sc, "home_q", ik->q, p.arm.joint_min_rad, p.arm.joint_max_rad, t);
   return s;
 }
 

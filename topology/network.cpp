@@ -4,7 +4,6 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <deque>
 #include <set>
 
 namespace topology {
@@ -20,33 +19,31 @@ csp::ChannelCore* Context::channel(const std::string& port, bool input) const {
   return it->second;
 }
 
-Where Context::param_place(const std::string& key) const {
-  auto it = spec_->param_where.find(key);
-  return it == spec_->param_where.end() ? spec_->params_where : it->second;
-}
-
-double Context::number(const std::string& key, double fallback, double lo, double hi) const {
-  const toml::node* n = spec_->params.get(key);
-  if (!n) return fallback;
-  const Where w = param_place(key);
-  const auto v = n->value<double>();
-  if (!v) throw Error(w, fmt::format("process '{}' parameter '{}' must be a number", spec_->name, key));
-  if (*v < lo || *v > hi) {
-    throw Error(w, fmt::format("process '{}' parameter '{}' = {} is out of range; valid: {} to {}", spec_->name, key, *v, lo, hi));
+// Parameters were checked against the type's declarations when the file was loaded;
+// reading one the type does not declare, or as another kind, is a bug of the type.
+const toml::node* Context::param(const std::string& key, ParamDecl::Kind kind) const {
+  const auto& decls = type_->params;
+  const auto d = std::find_if(decls.begin(), decls.end(), [&](const ParamDecl& p) { return p.name == key; });
+  if (d == decls.end() || d->kind != kind) {
+    throw std::logic_error(fmt::format("process type '{}' reads parameter '{}', which it does not declare as such (a registry bug)",
+                                       type_->name, key));
   }
-  return *v;
+  return spec_->params.get(key);
 }
 
-std::int64_t Context::integer(const std::string& key, std::int64_t fallback, std::int64_t lo, std::int64_t hi) const {
-  return static_cast<std::int64_t>(number(key, static_cast<double>(fallback), static_cast<double>(lo), static_cast<double>(hi)));
+double Context::number(const std::string& key, double fallback) const {
+  const toml::node* n = param(key, ParamDecl::Kind::number);
+  return n ? n->value<double>().value() : fallback;
+}
+
+std::int64_t Context::integer(const std::string& key, std::int64_t fallback) const {
+  const toml::node* n = param(key, ParamDecl::Kind::integer);
+  return n ? n->value<std::int64_t>().value() : fallback;
 }
 
 bool Context::flag(const std::string& key, bool fallback) const {
-  const toml::node* n = spec_->params.get(key);
-  if (!n) return fallback;
-  const auto v = n->value<bool>();
-  if (!v) throw Error(param_place(key), fmt::format("process '{}' parameter '{}' must be true or false", spec_->name, key));
-  return *v;
+  const toml::node* n = param(key, ParamDecl::Kind::flag);
+  return n ? n->value<bool>().value() : fallback;
 }
 
 Network::Network(csp::Kernel& k, const Topology& t, const Registry& r, void* user)
@@ -74,32 +71,9 @@ Network::Network(const std::function<csp::Kernel&(const std::string&)>& kernel_o
   for (const auto& p : t.processes) {
     Context& c = contexts[p.name];
     c.spec_ = &p;
+    c.type_ = r.find(p.type);
     c.user_ = user;
   }
-  auto path = [&](const std::string& a, const std::string& b) {
-    // Breadth-first over links: the fewest hops.
-    std::map<std::string, std::string> prev{{a, a}};
-    std::deque<std::string> q{a};
-    while (!q.empty()) {
-      const std::string x = q.front();
-      q.pop_front();
-      if (x == b) break;
-      for (const auto& l : t.links) {
-        for (const auto& [from, to] : {std::pair{l.a, l.b}, std::pair{l.b, l.a}}) {
-          if (from == x && !prev.count(to)) {
-            prev[to] = x;
-            q.push_back(to);
-          }
-        }
-      }
-    }
-    std::vector<std::string> hops;
-    if (!prev.count(b)) return hops;
-    for (std::string x = b; x != a; x = prev[x]) hops.push_back(x);
-    hops.push_back(a);
-    std::reverse(hops.begin(), hops.end());
-    return hops;
-  };
   for (const auto& c : t.channels) {
     const ProcessSpec& from = *by_name.at(c.from_process);
     const ProcessSpec& to = *by_name.at(c.to_process);
@@ -109,9 +83,7 @@ Network::Network(const std::function<csp::Kernel&(const std::string&)>& kernel_o
     }
     const MessageType& m = *decl->type;
     const std::string name = fmt::format("{}.{}->{}.{}", c.from_process, c.from_port, c.to_process, c.to_port);
-    std::vector<std::string> hops = from.processor == to.processor || c.bus ? std::vector<std::string>{from.processor}
-                                                                            : path(from.processor, to.processor);
-    if (hops.empty()) throw Error(c.where, fmt::format("channel {}: no route between '{}' and '{}'", name, from.processor, to.processor));
+    const std::vector<std::string>& hops = c.route;  // found by the loader
     csp::ChannelCore* first = nullptr;
     csp::ChannelCore* last = nullptr;
     for (std::size_t i = 0; i + 1 < hops.size() || (hops.size() == 1 && i == 0); ++i) {
@@ -157,18 +129,18 @@ Network::Network(const std::function<csp::Kernel&(const std::string&)>& kernel_o
 
 std::string summary(const Topology& t) {
   std::string s = fmt::format("{}: {} processors, {} links, {} processes, {} channels, routing {}\n",
-                              t.name.empty() ? t.file : t.name, t.processors.size(), t.links.size(), t.processes.size(),
+                              shown(t.name.empty() ? t.file : t.name), t.processors.size(), t.links.size(), t.processes.size(),
                               t.channels.size(), t.strict_routing ? "strict" : "store-and-forward");
   for (const auto& p : t.processors) {
     std::vector<std::string> links, procs;
     for (const auto& l : t.links) {
-      if (l.a == p.id) links.push_back(fmt::format("{}->{}:{}", l.port_a, l.b, l.port_b));
-      if (l.b == p.id) links.push_back(fmt::format("{}->{}:{}", l.port_b, l.a, l.port_a));
+      if (l.a == p.id) links.push_back(fmt::format("{}->{}:{}", l.port_a, shown(l.b), l.port_b));
+      if (l.b == p.id) links.push_back(fmt::format("{}->{}:{}", l.port_b, shown(l.a), l.port_a));
     }
     for (const auto& q : t.processes) {
       if (q.processor == p.id) procs.push_back(q.name);
     }
-    s += fmt::format("  {:<6} {:<5} links [{}]  processes [{}]\n", p.id, p.kind, join(links), join(procs));
+    s += fmt::format("  {:<6} {:<5} links [{}]  processes [{}]\n", shown(p.id), p.kind, join(links), join(procs));
   }
   return s;
 }

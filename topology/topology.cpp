@@ -4,27 +4,58 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <deque>
 #include <fstream>
+#include <optional>
 #include <set>
-#include <sstream>
 
 namespace topology {
 
 namespace {
-
 Where where(const std::string& file, const toml::source_region& s) {
   return {file, static_cast<int>(s.begin.line), static_cast<int>(s.begin.column)};
 }
+}  // namespace
 
-// Reads the tables of an array-of-tables key ([[processor]] and the like).
-std::vector<const toml::table*> tables(const toml::table& root, const char* key, const std::string& file) {
-  std::vector<const toml::table*> out;
-  const toml::node* n = root.get(key);
+// A table may hold only the keys its section defines: a misspelt key is an error, not
+// a value silently left at its default.
+void check_keys(const toml::table& t, std::vector<std::string> known, const std::string& file, const std::string& in) {
+  for (const auto& [key, node] : t) {
+    if (std::find(known.begin(), known.end(), key.str()) == known.end()) {
+      std::sort(known.begin(), known.end());
+      throw Error(where(file, key.source()),
+                  fmt::format("unknown key '{}' in {}; known: {}", shown(key.str()), in, join(known)));
+    }
+  }
+}
+
+namespace {
+
+// What a value is, for "found ..." in messages.
+std::string found(const toml::node& n) {
+  if (n.is_string()) return "a string";
+  if (n.is_integer()) return "an integer";
+  if (n.is_floating_point()) return fmt::format("{}", *n.value<double>());
+  if (n.is_boolean()) return "a boolean";
+  if (n.is_array()) return "an array";
+  if (n.is_table()) return "a table";
+  return "a date or time";
+}
+
+// Reads the tables of an array-of-tables key ([[processor]] and the like), each with
+// only the keys it may hold.
+std::vector<toml::table*> tables(toml::table& root, const char* key, const std::string& file,
+                                 const std::vector<std::string>& keys) {
+  std::vector<toml::table*> out;
+  toml::node* n = root.get(key);
   if (!n) return out;
-  const toml::array* a = n->as_array();
+  toml::array* a = n->as_array();
   if (!a) throw Error(where(file, n->source()), fmt::format("'{}' must be an array of tables ([[{}]])", key, key));
-  for (const toml::node& e : *a) {
+  for (toml::node& e : *a) {
     if (!e.is_table()) throw Error(where(file, e.source()), fmt::format("each '{}' entry must be a table", key));
+    check_keys(*e.as_table(), keys, file, fmt::format("[[{}]]", key));
     out.push_back(e.as_table());
   }
   return out;
@@ -42,14 +73,35 @@ std::string text(const toml::table& t, const char* key, const std::string& file,
   return n->as_string()->get();
 }
 
-double num(const toml::table& t, const char* key, double fallback, double lo, const std::string& file,
+// A name others refer to: a string, not empty.
+std::string name(const toml::table& t, const char* key, const std::string& file, const std::string& what) {
+  std::string s = text(t, key, file, what);
+  if (s.empty()) throw Error(where(file, t.get(key)->source()), fmt::format("{}: '{}' must not be empty", what, key));
+  return s;
+}
+
+// A finite number in [lo, hi] (an integer is a number too).
+double num(const toml::table& t, const char* key, double fallback, double lo, double hi, const std::string& file,
            const std::string& what) {
   const toml::node* n = t.get(key);
   if (!n) return fallback;
-  const auto v = n->value<double>();
-  if (!v) throw Error(where(file, n->source()), fmt::format("{}: '{}' must be a number", what, key));
-  if (*v < lo) throw Error(where(file, n->source()), fmt::format("{}: '{}' = {} is out of range; valid: >= {}", what, key, *v, lo));
-  return *v;
+  if (!n->is_number()) throw Error(where(file, n->source()), fmt::format("{}: '{}' must be a number, found {}", what, key, found(*n)));
+  const double v = *n->value<double>();
+  if (!(v >= lo && v <= hi)) {  // NaN fails both
+    throw Error(where(file, n->source()), fmt::format("{}: '{}' = {} is out of range; valid: {} to {}", what, key, v, lo, hi));
+  }
+  return v;
+}
+
+// Digits only, at most `max_digits` of them: no sign, space or suffix ("+0", "4xyz").
+std::optional<long> digits(std::string_view s, std::size_t max_digits) {
+  if (s.empty() || s.size() > max_digits) return std::nullopt;
+  long n = 0;
+  for (char c : s) {
+    if (c < '0' || c > '9') return std::nullopt;
+    n = n * 10 + (c - '0');
+  }
+  return n;
 }
 
 const std::set<std::string> kKinds = {"t800", "host"};
@@ -59,9 +111,59 @@ std::pair<std::string, std::string> split(const std::string& s, char sep, const 
                                           const std::string& example) {
   const auto i = s.rfind(sep);
   if (i == std::string::npos || i == 0 || i + 1 == s.size()) {
-    throw Error(w, fmt::format("{}: expected '{}' like \"{}\", found \"{}\"", what, sep == ':' ? "processor:link" : "process.port", example, s));
+    throw Error(w, fmt::format("{}: expected '{}' like \"{}\", found \"{}\"", what, sep == ':' ? "processor:link" : "process.port",
+                               example, shown(s)));
   }
   return {s.substr(0, i), s.substr(i + 1)};
+}
+
+// A process's params against its type's declarations: known keys, the right kind of
+// value, finite and in range.
+void check_params(const toml::table& params, const ProcessType& type, const std::string& process, const std::string& file) {
+  std::vector<std::string> known;
+  for (const ParamDecl& d : type.params) known.push_back(d.name);
+  check_keys(params, known, file, fmt::format("params of process '{}' (type {})", shown(process), type.name));
+  for (const ParamDecl& d : type.params) {
+    const toml::node* n = params.get(d.name);
+    if (!n) continue;
+    const Where w = where(file, n->source());
+    const std::string what = fmt::format("process '{}' parameter '{}'", shown(process), d.name);
+    if (d.kind == ParamDecl::Kind::flag) {
+      if (!n->is_boolean()) throw Error(w, fmt::format("{} must be true or false, found {}", what, found(*n)));
+      continue;
+    }
+    if (d.kind == ParamDecl::Kind::integer && !n->is_integer()) {
+      throw Error(w, fmt::format("{} must be an integer, found {}", what, found(*n)));
+    }
+    if (!n->is_number()) throw Error(w, fmt::format("{} must be a number, found {}", what, found(*n)));
+    const double v = *n->value<double>();
+    if (!(v >= d.lo && v <= d.hi)) {
+      throw Error(w, fmt::format("{} = {} is out of range; valid: {} to {}", what, v, d.lo, d.hi));
+    }
+  }
+}
+
+// The processors a channel's messages pass, from `a` to `b`: the fewest hops over links
+// (breadth first, neighbours in the file's order); empty if no path joins them.
+std::vector<std::string> route(const std::map<std::string, std::vector<std::string>>& neighbours, const std::string& a,
+                               const std::string& b) {
+  std::map<std::string, std::string> prev{{a, a}};
+  std::deque<std::string> q{a};
+  while (!q.empty() && !prev.count(b)) {
+    const std::string x = q.front();
+    q.pop_front();
+    const auto it = neighbours.find(x);
+    if (it == neighbours.end()) continue;
+    for (const std::string& y : it->second) {
+      if (prev.emplace(y, x).second) q.push_back(y);
+    }
+  }
+  std::vector<std::string> hops;
+  if (!prev.count(b)) return hops;
+  for (std::string x = b; x != a; x = prev[x]) hops.push_back(x);
+  hops.push_back(a);
+  std::reverse(hops.begin(), hops.end());
+  return hops;
 }
 
 }  // namespace
@@ -71,8 +173,10 @@ csp::ProcessorKind kind_of(const std::string& k) {
 }
 
 std::string join(const std::vector<std::string>& v) {
+  constexpr std::size_t kMost = 20;  // a network of thousands still gives one readable line
   std::string s;
-  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
+  for (std::size_t i = 0; i < v.size() && i < kMost; ++i) s += (s.empty() ? "" : ", ") + shown(v[i]);
+  if (v.size() > kMost) s += fmt::format(", and {} more", v.size() - kMost);
   return s.empty() ? "(none)" : s;
 }
 
@@ -83,62 +187,86 @@ std::string Registry::names() const {
 }
 
 Topology load(const std::string& path, const Registry& registry) {
-  std::ifstream f(path);
-  if (!f) throw Error({path, 1, 1}, "cannot open the topology file");
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return parse(ss.str(), path, registry);
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw Error({path, 1, 1}, fmt::format("cannot open the topology file: {}", std::strerror(errno)));
+  // Read at most one byte over the limit: /dev/zero or a runaway file costs no more.
+  std::string source;
+  std::vector<char> chunk(std::size_t{1} << 16);
+  while (source.size() <= kMaxFileBytes && f.read(chunk.data(), static_cast<std::streamsize>(chunk.size())).gcount() > 0) {
+    source.append(chunk.data(), static_cast<std::size_t>(f.gcount()));
+  }
+  if (source.size() > kMaxFileBytes) {
+    throw Error({path, 1, 1}, fmt::format("the file is over {} MiB, the most a topology file may hold", kMaxFileBytes >> 20));
+  }
+  if (f.bad()) throw Error({path, 1, 1}, "cannot read the topology file");
+  return parse(source, path, registry);
 }
 
 Topology parse(const std::string& source, const std::string& file, const Registry& registry) {
+  if (const auto bad = text_problem(source)) throw Error({file, bad->line, bad->col}, bad->what);
   toml::table root;
   try {
     root = toml::parse(source, file);
   } catch (const toml::parse_error& e) {
-    throw Error(where(file, e.source()), fmt::format("syntax error: {}", e.description()));
+    throw Error(where(file, e.source()), fmt::format("syntax error: {}", shown(e.description())));
   }
   Topology t;
   t.file = file;
   for (const auto& [key, node] : root) {
     static const std::set<std::string> known = {"network", "processor", "link", "process", "channel", "scenario", "hosts"};
     if (!known.count(std::string(key.str()))) {
-      throw Error(where(file, key.source()), fmt::format("unknown section '{}'; valid: channel, hosts, link, network, process, processor, scenario", key.str()));
+      throw Error(where(file, key.source()), fmt::format("unknown section '{}'; valid: channel, hosts, link, network, process, processor, scenario", shown(key.str())));
     }
   }
+  for (const char* key : {"network", "scenario"}) {
+    const toml::node* n = root.get(key);
+    if (n && !n->is_table()) throw Error(where(file, n->source()), fmt::format("'{}' must be a table ([{}])", key, key));
+  }
   if (const toml::table* n = root["network"].as_table()) {
+    check_keys(*n, {"name", "routing"}, file, "[network]");
     t.name = text(*n, "name", file, "network", "");
     const std::string routing = text(*n, "routing", file, "network", "strict");
     if (routing != "strict" && routing != "store-and-forward") {
       throw Error(where(file, n->get("routing")->source()),
-                  fmt::format("network: routing \"{}\" is not known; valid: strict, store-and-forward", routing));
+                  fmt::format("network: routing \"{}\" is not known; valid: strict, store-and-forward", shown(routing)));
     }
     t.strict_routing = routing == "strict";
   }
 
+  // The scenario stands alone: it is checked first, by whoever registered the types.
+  t.scenario_where = {file, 1, 1};
+  if (toml::table* s = root["scenario"].as_table()) {
+    t.scenario_where = where(file, s->source());
+    t.scenario = std::move(*s);  // a move keeps every value's place in the file; a copy would lose them
+  }
+  if (registry.scenario_check()) registry.scenario_check()(t);
+
   // Processors.
   std::map<std::string, const ProcessorSpec*> procs;
-  for (const toml::table* p : tables(root, "processor", file)) {
-    ProcessorSpec s{text(*p, "id", file, "processor"), text(*p, "kind", file, "processor", "t800"),
+  for (const toml::table* p : tables(root, "processor", file, {"id", "kind", "host"})) {
+    ProcessorSpec s{name(*p, "id", file, "processor"), text(*p, "kind", file, "processor", "t800"),
                     text(*p, "host", file, "processor", "local"), where(file, p->source())};
     if (!kKinds.count(s.kind)) {
-      throw Error(where(file, p->get("kind")->source()), fmt::format("processor '{}': kind \"{}\" is not known; valid: host, t800", s.id, s.kind));
+      throw Error(where(file, p->get("kind")->source()),
+                  fmt::format("processor '{}': kind \"{}\" is not known; valid: host, t800", shown(s.id), shown(s.kind)));
     }
     t.processors.push_back(s);
   }
   for (const auto& p : t.processors) {
-    if (!procs.emplace(p.id, &p).second) throw Error(p.where, fmt::format("processor '{}' is defined twice", p.id));
+    if (!procs.emplace(p.id, &p).second) throw Error(p.where, fmt::format("processor '{}' is defined twice", shown(p.id)));
   }
   std::vector<std::string> proc_ids;
   for (const auto& p : t.processors) proc_ids.push_back(p.id);
   auto processor = [&](const std::string& id, const Where& w, const std::string& what) -> const ProcessorSpec& {
     auto it = procs.find(id);
-    if (it == procs.end()) throw Error(w, fmt::format("{} unknown processor '{}'; known: {}", what, id, join(proc_ids)));
+    if (it == procs.end()) throw Error(w, fmt::format("{} unknown processor '{}'; known: {}", what, shown(id), join(proc_ids)));
     return *it->second;
   };
 
   // Links.
   std::map<std::pair<std::string, int>, const toml::table*> used;
-  for (const toml::table* l : tables(root, "link", file)) {
+  std::map<std::string, std::vector<std::string>> neighbours;
+  for (const toml::table* l : tables(root, "link", file, {"a", "b", "bitrate_mbps", "latency_us", "jitter_us", "overhead_us"})) {
     const Where w = where(file, l->source());
     LinkSpec s;
     s.where = w;
@@ -150,66 +278,68 @@ Topology parse(const std::string& source, const std::string& file, const Registr
       const Where ew = where(file, l->get(keys[i])->source());
       auto [id, port] = split(end, ':', ew, "link end", "00:2");
       const ProcessorSpec& p = processor(id, ew, "link to");
-      char* rest = nullptr;
-      const long n = std::strtol(port.c_str(), &rest, 10);
       const int max = kind_of(p.kind).max_links;
-      if (*rest || n < 0 || n >= max) {
-        throw Error(ew, fmt::format("link {}: processor '{}' ({}) has {} links, numbered 0 to {}; found link \"{}\"", end, id,
-                                    p.kind, max, max - 1, port));
+      const std::optional<long> n = digits(port, 3);
+      if (!n || *n >= max) {
+        throw Error(ew, fmt::format("link {}: processor '{}' ({}) has {} links, numbered 0 to {}; found link \"{}\"", shown(end),
+                                    shown(id), p.kind, max, max - 1, shown(port)));
       }
-      if (!used.emplace(std::pair{id, static_cast<int>(n)}, l).second) {
-        throw Error(ew, fmt::format("link {}: link {} of processor '{}' is already connected", end, n, id));
+      if (!used.emplace(std::pair{id, static_cast<int>(*n)}, l).second) {
+        throw Error(ew, fmt::format("link {}: link {} of processor '{}' is already connected", shown(end), *n, shown(id)));
       }
       *ids[i] = id;
-      *ports[i] = static_cast<int>(n);
+      *ports[i] = static_cast<int>(*n);
     }
-    const std::string what = fmt::format("link {}:{}-{}:{}", s.a, s.port_a, s.b, s.port_b);
-    s.params.bitrate_bps = num(*l, "bitrate_mbps", 20, 1e-6, file, what) * 1e6;
-    s.params.latency_ns = static_cast<csp::Time>(num(*l, "latency_us", 0, 0, file, what) * 1e3);
-    s.params.jitter_ns = static_cast<csp::Time>(num(*l, "jitter_us", 0, 0, file, what) * 1e3);
-    s.params.overhead_ns = static_cast<csp::Time>(num(*l, "overhead_us", 0, 0, file, what) * 1e3);
+    const std::string what = fmt::format("link {}:{}-{}:{}", shown(s.a), s.port_a, shown(s.b), s.port_b);
+    // Up to 1 Tbit/s, and times up to 1000 s: in nanoseconds they fit csp::Time.
+    s.params.bitrate_bps = num(*l, "bitrate_mbps", 20, 1e-6, 1e6, file, what) * 1e6;
+    s.params.latency_ns = static_cast<csp::Time>(num(*l, "latency_us", 0, 0, 1e9, file, what) * 1e3);
+    s.params.jitter_ns = static_cast<csp::Time>(num(*l, "jitter_us", 0, 0, 1e9, file, what) * 1e3);
+    s.params.overhead_ns = static_cast<csp::Time>(num(*l, "overhead_us", 0, 0, 1e9, file, what) * 1e3);
     if (s.a == s.b) throw Error(w, fmt::format("{}: a link needs two different processors", what));
+    neighbours[s.a].push_back(s.b);
+    neighbours[s.b].push_back(s.a);
     t.links.push_back(s);
   }
 
   // Processes.
   std::map<std::string, const ProcessSpec*> by_name;
-  for (const toml::table* p : tables(root, "process", file)) {
+  for (toml::table* p : tables(root, "process", file, {"name", "type", "processor", "priority", "params"})) {
     ProcessSpec s;
     s.where = where(file, p->source());
-    s.name = text(*p, "name", file, "process");
-    s.type = text(*p, "type", file, "process '" + s.name + "'");
-    s.processor = text(*p, "processor", file, "process '" + s.name + "'");
-    const std::string prio = text(*p, "priority", file, "process '" + s.name + "'", "low");
-    if (!registry.find(s.type)) {
+    s.name = name(*p, "name", file, "process");
+    const std::string what = fmt::format("process '{}'", shown(s.name));
+    s.type = text(*p, "type", file, what);
+    s.processor = text(*p, "processor", file, what);
+    const std::string prio = text(*p, "priority", file, what, "low");
+    const ProcessType* type = registry.find(s.type);
+    if (!type) {
       throw Error(where(file, p->get("type")->source()),
-                  fmt::format("process '{}' has unknown type '{}'; known: {}", s.name, s.type, registry.names()));
+                  fmt::format("{} has unknown type '{}'; known: {}", what, shown(s.type), registry.names()));
     }
-    processor(s.processor, where(file, p->get("processor")->source()), fmt::format("process '{}' placed on", s.name));
+    processor(s.processor, where(file, p->get("processor")->source()), fmt::format("{} placed on", what));
     if (prio != "high" && prio != "low") {
       throw Error(where(file, p->get("priority")->source()),
-                  fmt::format("process '{}': priority \"{}\" is not known; valid: high, low", s.name, prio));
+                  fmt::format("{}: priority \"{}\" is not known; valid: high, low", what, shown(prio)));
     }
     s.priority = prio == "high" ? csp::Priority::high : csp::Priority::low;
-    if (const toml::node* params = p->get("params")) {
-      if (!params->is_table()) throw Error(where(file, params->source()), fmt::format("process '{}': params must be a table", s.name));
-      s.params = *params->as_table();
-      s.params_where = where(file, params->source());
-      for (const auto& [key, value] : *params->as_table()) s.param_where[std::string(key.str())] = where(file, value.source());
-    } else {
-      s.params_where = s.where;
+    if (toml::node* params = p->get("params")) {
+      if (!params->is_table()) throw Error(where(file, params->source()), fmt::format("{}: params must be a table", what));
+      check_params(*params->as_table(), *type, s.name, file);
+      s.params = std::move(*params->as_table());
     }
     t.processes.push_back(std::move(s));
   }
+  if (t.processes.empty()) throw Error({file, 1, 1}, "no processes; a topology needs at least one [[process]]");
   for (const auto& p : t.processes) {
-    if (!by_name.emplace(p.name, &p).second) throw Error(p.where, fmt::format("process '{}' is defined twice", p.name));
+    if (!by_name.emplace(p.name, &p).second) throw Error(p.where, fmt::format("process '{}' is defined twice", shown(p.name)));
   }
   std::vector<std::string> process_names;
   for (const auto& p : t.processes) process_names.push_back(p.name);
 
-  // Channels.
+  // Channels, each with its route.
   std::map<std::pair<std::string, std::string>, Where> wired;
-  for (const toml::table* c : tables(root, "channel", file)) {
+  for (const toml::table* c : tables(root, "channel", file, {"from", "to", "buffer", "via"})) {
     ChannelSpec s;
     s.where = where(file, c->source());
     const PortDecl* ends[2] = {nullptr, nullptr};
@@ -221,7 +351,8 @@ Topology parse(const std::string& source, const std::string& file, const Registr
       auto [proc, port] = split(end, '.', ew, fmt::format("channel '{}'", keys[i]), "pixel20.centroid");
       auto it = by_name.find(proc);
       if (it == by_name.end()) {
-        throw Error(ew, fmt::format("channel {} unknown process '{}'; known: {}", i == 0 ? "from" : "to", proc, join(process_names)));
+        throw Error(ew, fmt::format("channel {} unknown process '{}'; known: {}", i == 0 ? "from" : "to", shown(proc),
+                                    join(process_names)));
       }
       const ProcessType& type = *registry.find(it->second->type);
       std::vector<std::string> valid;
@@ -230,17 +361,18 @@ Topology parse(const std::string& source, const std::string& file, const Registr
         if (d.name == port) ends[i] = &d;
       }
       if (!ends[i] || ends[i]->input != (i == 1)) {
-        throw Error(ew, fmt::format("process '{}' (type {}) has no {} port '{}'; its {}s: {}", proc, type.name,
-                                    i == 0 ? "output" : "input", port, i == 0 ? "output" : "input", join(valid)));
+        throw Error(ew, fmt::format("process '{}' (type {}) has no {} port '{}'; its {}s: {}", shown(proc), type.name,
+                                    i == 0 ? "output" : "input", shown(port), i == 0 ? "output" : "input", join(valid)));
       }
       auto [w, fresh] = wired.emplace(std::pair{proc, port}, ew);
-      if (!fresh) throw Error(ew, fmt::format("port {}.{} is wired twice; first at {}", proc, port, w->second.str()));
+      if (!fresh) throw Error(ew, fmt::format("port {}.{} is wired twice; first at {}", shown(proc), port, w->second.str()));
       *names[i][0] = proc;
       *names[i][1] = port;
     }
+    const std::string label = fmt::format("{}.{} -> {}.{}", shown(s.from_process), s.from_port, shown(s.to_process), s.to_port);
     if (ends[0]->type != ends[1]->type) {
-      throw Error(s.where, fmt::format("port type mismatch: {}.{} sends {} but {}.{} takes {}", s.from_process, s.from_port,
-                                       ends[0]->type->name, s.to_process, s.to_port, ends[1]->type->name));
+      throw Error(s.where, fmt::format("port type mismatch: {}.{} sends {} but {}.{} takes {}", shown(s.from_process), s.from_port,
+                                       ends[0]->type->name, shown(s.to_process), s.to_port, ends[1]->type->name));
     }
     const std::string buffer = text(*c, "buffer", file, "channel", "none");
     if (buffer == "overwrite") {
@@ -249,54 +381,57 @@ Topology parse(const std::string& source, const std::string& file, const Registr
       s.buffer = ChannelSpec::Buffer::latest;
     } else if (buffer.rfind("fifo:", 0) == 0) {
       s.buffer = ChannelSpec::Buffer::fifo;
-      s.capacity = static_cast<std::size_t>(std::max(0l, std::strtol(buffer.c_str() + 5, nullptr, 10)));
-      if (s.capacity < 1) throw Error(where(file, c->get("buffer")->source()), fmt::format("channel buffer \"{}\": a FIFO needs a size >= 1, like \"fifo:4\"", buffer));
+      constexpr long kMostBuffered = 1'000'000;
+      const std::optional<long> n = digits(std::string_view(buffer).substr(5), 7);
+      if (!n || *n < 1 || *n > kMostBuffered) {
+        throw Error(where(file, c->get("buffer")->source()),
+                    fmt::format("channel buffer \"{}\": a FIFO needs a size from 1 to {}, like \"fifo:4\"", shown(buffer), kMostBuffered));
+      }
+      s.capacity = static_cast<std::size_t>(*n);
     } else if (buffer != "none") {
       throw Error(where(file, c->get("buffer")->source()),
-                  fmt::format("channel buffer \"{}\" is not known; valid: none, overwrite, latest, fifo:N", buffer));
+                  fmt::format("channel buffer \"{}\" is not known; valid: none, overwrite, latest, fifo:N", shown(buffer)));
     }
     const std::string via = text(*c, "via", file, "channel", "link");
     if (via != "link" && via != "bus") {
-      throw Error(where(file, c->get("via")->source()), fmt::format("channel via \"{}\" is not known; valid: link, bus", via));
+      throw Error(where(file, c->get("via")->source()), fmt::format("channel via \"{}\" is not known; valid: link, bus", shown(via)));
     }
     s.bus = via == "bus";
+    // The route: processors on different ends need a link, or a path when routing allows.
+    const std::string& a = by_name.at(s.from_process)->processor;
+    const std::string& b = by_name.at(s.to_process)->processor;
+    const std::vector<std::string>& n = neighbours[a];
+    const bool linked = std::find(n.begin(), n.end(), b) != n.end();
+    if (a == b || s.bus) {
+      s.route = {a};
+    } else if (linked) {
+      s.route = {a, b};
+    } else if (t.strict_routing) {
+      throw Error(s.where, fmt::format("channel {} joins processors '{}' and '{}', which no link joins, and routing is strict; "
+                                       "'{}' is linked to: {}",
+                                       label, shown(a), shown(b), shown(a), join(n)));
+    } else if (n.empty()) {
+      throw Error(s.where, fmt::format("channel {}: processor '{}' has no links, so nothing can route it; "
+                                       "valid: a link, or via = \"bus\" for a hardware path",
+                                       label, shown(a)));
+    } else {
+      s.route = route(neighbours, a, b);
+      if (s.route.empty()) {
+        throw Error(s.where, fmt::format("channel {}: no path of links joins processors '{}' and '{}'; "
+                                         "valid: a path of links, or via = \"bus\" for a hardware path",
+                                         label, shown(a), shown(b)));
+      }
+    }
     t.channels.push_back(s);
   }
   // Every port wired exactly once.
   for (const auto& p : t.processes) {
     for (const PortDecl& d : registry.find(p.type)->ports) {
       if (!wired.count({p.name, d.name})) {
-        throw Error(p.where, fmt::format("process '{}' port '{}' ({} {}) is not wired to any channel", p.name, d.name,
+        throw Error(p.where, fmt::format("process '{}' port '{}' ({} {}) is not wired to any channel", shown(p.name), d.name,
                                          d.input ? "input" : "output", d.type->name));
       }
     }
-  }
-  // Routes: processors on different ends need a link, or a path when routing allows.
-  std::map<std::string, std::vector<std::string>> neighbours;
-  for (const auto& l : t.links) {
-    neighbours[l.a].push_back(l.b);
-    neighbours[l.b].push_back(l.a);
-  }
-  for (const auto& c : t.channels) {
-    const std::string& a = by_name.at(c.from_process)->processor;
-    const std::string& b = by_name.at(c.to_process)->processor;
-    if (a == b || c.bus) continue;
-    const auto& n = neighbours[a];
-    if (!t.strict_routing && n.empty()) {
-      throw Error(c.where, fmt::format("channel {}.{} -> {}.{}: processor '{}' has no links, so nothing can route it; "
-                                       "valid: a link, or via = \"bus\" for a hardware path",
-                                       c.from_process, c.from_port, c.to_process, c.to_port, a));
-    }
-    if (std::find(n.begin(), n.end(), b) != n.end()) continue;
-    if (t.strict_routing) {
-      throw Error(c.where, fmt::format("channel {}.{} -> {}.{} joins processors '{}' and '{}', which no link joins, and routing is "
-                                       "strict; '{}' is linked to: {}",
-                                       c.from_process, c.from_port, c.to_process, c.to_port, a, b, a, join(n)));
-    }
-  }
-  if (const toml::table* s = root["scenario"].as_table()) {
-    t.scenario = *s;
-    t.scenario_where = where(file, s->source());
   }
   return t;
 }

@@ -2,9 +2,11 @@
 //
 // The file (TOML) lists processors, links, processes and channels (docs/topology.md).
 // load() parses and validates all of it against a Registry of process types before
-// anything runs; every error is one line: file:line:col, what was expected, what was
-// found, and the valid choices. build() then creates the kernel's processors, links,
-// channels (with routing and buffers) and processes.
+// anything runs: keys, types and ranges of every value, each process's parameters
+// against its type's declarations, routes, and the scenario (by the registry's check).
+// Every error is one line: file:line:col, what was expected, what was found, and the
+// valid choices. A Network then creates the kernel's processors, links, channels (with
+// routing and buffers) and processes; what it is handed has been checked already.
 #pragma once
 
 #include <functional>
@@ -18,6 +20,7 @@
 #include <toml++/toml.h>
 
 #include "csp/csp.hpp"
+#include "topology/text.hpp"
 
 namespace topology {
 
@@ -28,10 +31,11 @@ struct Where {
   std::string str() const { return file + ":" + std::to_string(line) + ":" + std::to_string(col); }
 };
 
-/// Bad input in a topology file: the message starts with file:line:col.
+/// Bad input in a topology file: the message starts with file:line:col, and is one line
+/// whatever the file holds (control characters are escaped).
 class Error : public std::runtime_error {
  public:
-  Error(const Where& w, const std::string& msg) : std::runtime_error(w.str() + ": " + msg) {}
+  Error(const Where& w, const std::string& msg) : std::runtime_error(one_line(w.str() + ": " + msg)) {}
 };
 
 // ---- process types ----------------------------------------------------------------------
@@ -59,13 +63,31 @@ struct PortDecl {
   const MessageType* type;
 };
 
-/// A kind of process the topology can place: its ports and how to start one.
+/// A parameter of a process type: its name, what it holds, and its valid range. The
+/// loader checks a file's `params` against these; a factory reads them (Context).
+struct ParamDecl {
+  enum class Kind { number, integer, flag };
+  std::string name;
+  Kind kind;
+  double lo = 0, hi = 0;  // inclusive; a number must also be finite
+  static ParamDecl number(std::string n, double lo, double hi) { return {std::move(n), Kind::number, lo, hi}; }
+  static ParamDecl integer(std::string n, std::int64_t lo, std::int64_t hi) {
+    return {std::move(n), Kind::integer, static_cast<double>(lo), static_cast<double>(hi)};
+  }
+  static ParamDecl flag(std::string n) { return {std::move(n), Kind::flag}; }
+};
+
+/// A kind of process the topology can place: its ports, how to start one, and the
+/// parameters it takes (none if the list is empty).
 struct ProcessType {
   std::string name;
   std::string summary;
   std::vector<PortDecl> ports;
   std::function<csp::Process(Context&)> make;
+  std::vector<ParamDecl> params = {};
 };
+
+struct Topology;
 
 /// The process types a topology may use.
 class Registry {
@@ -83,9 +105,15 @@ class Registry {
   std::string names() const;
   const std::map<std::string, ProcessType>& types() const { return types_; }
 
+  /// The check of a file's [scenario], which the loader runs as part of its validation
+  /// (the scenario's meaning belongs to whoever registers the types); it throws Error.
+  void set_scenario_check(std::function<void(const Topology&)> check) { scenario_check_ = std::move(check); }
+  const std::function<void(const Topology&)>& scenario_check() const { return scenario_check_; }
+
  private:
   std::map<std::string, MessageType> messages_;
   std::map<std::string, ProcessType> types_;
+  std::function<void(const Topology&)> scenario_check_;
 };
 
 // ---- the file's contents ------------------------------------------------------------------
@@ -103,15 +131,15 @@ struct LinkSpec {
 struct ProcessSpec {
   std::string name, type, processor;
   csp::Priority priority = csp::Priority::low;
-  toml::table params;
-  Where where, params_where;
-  std::map<std::string, Where> param_where;  // each parameter's place (copies of tables lose it)
+  toml::table params;  // checked against the type's ParamDecls; keeps the file's places
+  Where where;
 };
 struct ChannelSpec {
   std::string from_process, from_port, to_process, to_port;
   enum class Buffer { none, overwrite, latest, fifo } buffer = Buffer::none;
   std::size_t capacity = 0;
   bool bus = false;  // via = "bus": a hardware path (a camera's pixel bus, a motor's interface), no link
+  std::vector<std::string> route;  // processors from the writer's to the reader's (one if they are the same, or bus)
   Where where;
 };
 
@@ -124,11 +152,11 @@ struct Topology {
   std::vector<LinkSpec> links;
   std::vector<ProcessSpec> processes;
   std::vector<ChannelSpec> channels;
-  toml::table scenario;
+  toml::table scenario;  // keeps the file's places (it is moved, not copied, out of the file)
   Where scenario_where;
 };
 
-/// Parses and validates `path`; throws topology::Error.
+/// Reads (up to kMaxFileBytes), parses and validates `path`; throws topology::Error.
 Topology load(const std::string& path, const Registry& registry);
 /// The same from text (for tests); `name` stands for the file in messages.
 Topology parse(const std::string& text, const std::string& name, const Registry& registry);
@@ -146,12 +174,12 @@ class Context {
   csp::Out<T> out(const std::string& port) const {
     return csp::Out<T>(static_cast<csp::Channel<T>*>(channel(port, false)));
   }
-  /// A number parameter in [lo, hi], or `fallback` if absent; throws Error naming it.
-  double number(const std::string& key, double fallback, double lo, double hi) const;
-  /// A boolean parameter.
+  /// A number parameter (declared by the type, checked by the loader), or `fallback`.
+  double number(const std::string& key, double fallback) const;
+  /// A boolean parameter, or `fallback`.
   bool flag(const std::string& key, bool fallback) const;
-  /// An integer parameter in [lo, hi].
-  std::int64_t integer(const std::string& key, std::int64_t fallback, std::int64_t lo, std::int64_t hi) const;
+  /// An integer parameter, or `fallback`.
+  std::int64_t integer(const std::string& key, std::int64_t fallback) const;
 
   const ProcessSpec& spec() const { return *spec_; }
   void* user() const { return user_; }
@@ -159,8 +187,9 @@ class Context {
  private:
   friend class Network;
   csp::ChannelCore* channel(const std::string& port, bool input) const;
-  Where param_place(const std::string& key) const;
+  const toml::node* param(const std::string& key, ParamDecl::Kind kind) const;
   const ProcessSpec* spec_ = nullptr;
+  const ProcessType* type_ = nullptr;
   std::map<std::string, csp::ChannelCore*> ports_;
   void* user_ = nullptr;
 };
@@ -188,7 +217,9 @@ class Network {
 
 /// The CPU model of a processor kind named in a file ("t800" or "host").
 csp::ProcessorKind kind_of(const std::string& kind);
-/// "a, b, c" (or "(none)"), for messages.
+/// Throws Error at the first key of `t` not in `known`: "unknown key 'k' in `in`; known: ...".
+void check_keys(const toml::table& t, std::vector<std::string> known, const std::string& file, const std::string& in);
+/// "a, b, c" (or "(none)"; the first 20, then how many more), each name as shown().
 std::string join(const std::vector<std::string>& v);
 
 /// A one-paragraph summary of a topology (for `patchpanel topo`).

@@ -78,20 +78,21 @@ struct Rig {
     const auto* centroid = &r.message<ImageCentroid>("ImageCentroid");
     const auto* meas = &r.message<nodes::BallMeasurement>("BallMeasurement");
     using topology::Context;
+    using topology::ParamDecl;
     r.add({"torque_source", "", {{"out", false, torque}}, [](Context& c) {
-             return torque_source(c.out<TorqueCommand>("out"), c.number("tau", 0, -1e3, 1e3), c.number("stop_s", 1e9, 0, 1e9));
-           }});
+             return torque_source(c.out<TorqueCommand>("out"), c.number("tau", 0), c.number("stop_s", 1e9));
+           }, {ParamDecl::number("tau", -1e3, 1e3), ParamDecl::number("stop_s", 0, 1e9)}});
     r.add({"joint_source", "", {{"out", false, joint}}, [](Context& c) {
-             return joint_source(c.out<JointSample>("out"), c.number("q", 0, -10, 10), c.number("qd", 0, -100, 100));
-           }});
+             return joint_source(c.out<JointSample>("out"), c.number("q", 0), c.number("qd", 0));
+           }, {ParamDecl::number("q", -10, 10), ParamDecl::number("qd", -100, 100)}});
     r.add({"joint_sink", "", {{"in", true, joint}}, [](Context& c) { return discard(c.in<JointSample>("in")); }});
     r.add({"motor_sink", "", {{"in", true, torque}}, [](Context& c) { return motor_sink(c.in<TorqueCommand>("in")); }});
     r.add({"scene_source", "", {{"out", false, field}}, [](Context& c) { return scene_source(c.out<nodes::FieldScene>("out")); }});
     r.add({"centroid_sink", "", {{"in", true, centroid}}, [](Context& c) { return centroid_sink(c.in<ImageCentroid>("in")); }});
     r.add({"centroid_source", "", {{"out", false, centroid}}, [](Context& c) {
-             return centroid_source(c.out<ImageCentroid>("out"), static_cast<std::uint32_t>(c.integer("camera", 0, 0, 1)),
-                                    static_cast<std::uint64_t>(c.integer("board", 0, 0, 1)), static_cast<nodes::JugglerRun*>(c.user()));
-           }});
+             return centroid_source(c.out<ImageCentroid>("out"), static_cast<std::uint32_t>(c.integer("camera", 0)),
+                                    static_cast<std::uint64_t>(c.integer("board", 0)), static_cast<nodes::JugglerRun*>(c.user()));
+           }, {ParamDecl::integer("camera", 0, 1), ParamDecl::integer("board", 0, 1)}});
     r.add({"measurement_sink", "", {{"in", true, meas}}, [](Context& c) { return measurement_sink(c.in<nodes::BallMeasurement>("in")); }});
     g_motor.clear();
     g_centroids.clear();

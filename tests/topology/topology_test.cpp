@@ -1,6 +1,7 @@
 #include "topology/topology.hpp"
 
 #include <doctest/doctest.h>
+#include <fmt/format.h>
 
 #include <string>
 
@@ -25,7 +26,8 @@ struct Fixture {
   Fixture() {
     const auto* i = &r.message<int>("int");
     const auto* s = &r.message<std::string>("string");
-    r.add({"source", "", {{"out", false, i}}, [](Context& c) { return source(c.out<int>("out"), static_cast<int>(c.integer("n", 3, 0, 100))); }});
+    r.add({"source", "", {{"out", false, i}}, [](Context& c) { return source(c.out<int>("out"), static_cast<int>(c.integer("n", 3))); },
+           {topology::ParamDecl::integer("n", 0, 100)}});
     r.add({"relay", "", {{"in", true, i}, {"out", false, i}}, [](Context& c) { return relay(c.in<int>("in"), c.out<int>("out")); }});
     r.add({"sink", "", {{"in", true, i}}, [this](Context& c) { return sink(c.in<int>("in"), &got); }});
     r.add({"text_sink", "", {{"in", true, s}}, [](Context&) -> csp::Process { co_return; }});
@@ -152,12 +154,138 @@ TEST_CASE("a syntax error names its place") {
         "net.toml:1:2: unknown section 'netwerk'; valid: channel, hosts, link, network, process, processor, scenario");
 }
 
-TEST_CASE("a bad process parameter is named with its range before anything runs") {
+// ---- everything is checked at load, each error in one line ------------------------------
+
+namespace {
+const std::string kChannel = "[[channel]]\nfrom = \"src.out\"\nto = \"dst.in\"\n";
+// kHead + kProcesses + kChannel with `from` replaced by `to` once.
+std::string with(std::string text, const std::string& from, const std::string& to) {
+  const auto i = text.find(from);
+  REQUIRE(i != std::string::npos);
+  return text.replace(i, from.size(), to);
+}
+}  // namespace
+
+TEST_CASE("a bad process parameter is named with its range when the file is loaded") {
   Fixture f;
-  std::string text = kHead + kProcesses + "[[channel]]\nfrom = \"src.out\"\nto = \"dst.in\"\n";
-  text.replace(text.find("processor = \"a\""), 15, "processor = \"a\"\nparams = { n = 1000 }");
-  const auto t = topology::parse(text, "net.toml", f.r);
-  csp::Kernel k;
-  CHECK_THROWS_WITH_AS(topology::Network(k, t, f.r, nullptr),
-                       "net.toml:22:16: process 'src' parameter 'n' = 1000 is out of range; valid: 0 to 100", topology::Error);
+  const std::string text = kHead + kProcesses + kChannel;
+  CHECK(f.error(with(text, "processor = \"a\"", "processor = \"a\"\nparams = { n = 1000 }")) ==
+        "net.toml:22:16: process 'src' parameter 'n' = 1000 is out of range; valid: 0 to 100");
+  CHECK(f.error(with(text, "processor = \"a\"", "processor = \"a\"\nparams = { n = 0.7 }")) ==
+        "net.toml:22:16: process 'src' parameter 'n' must be an integer, found 0.7");
+  CHECK(f.error(with(text, "processor = \"a\"", "processor = \"a\"\nparams = { n = nan }")) ==
+        "net.toml:22:16: process 'src' parameter 'n' must be an integer, found nan");
+  CHECK(f.error(with(text, "processor = \"a\"", "processor = \"a\"\nparams = { m = 1 }")) ==
+        "net.toml:22:12: unknown key 'm' in params of process 'src' (type source); known: n");
+  CHECK(f.error(with(text, "processor = \"c\"", "processor = \"c\"\nparams = { n = 1 }")) ==
+        "net.toml:26:12: unknown key 'n' in params of process 'dst' (type sink); known: (none)");
+}
+
+TEST_CASE("a number parameter must be finite and in range") {
+  Fixture f;
+  f.r.add({"scaled", "", {{"out", false, &f.r.message<int>("int")}}, [](Context& c) { return source(c.out<int>("out"), static_cast<int>(c.number("gain", 1))); },
+           {topology::ParamDecl::number("gain", 0, 10)}});
+  const std::string text = with(kHead + kProcesses + kChannel, "type = \"source\"", "type = \"scaled\"");
+  for (const char* v : {"nan", "inf", "-inf", "1e300"}) {
+    CAPTURE(v);
+    CHECK(f.error(with(text, "processor = \"a\"", std::string("processor = \"a\"\nparams = { gain = ") + v + " }")) ==
+          fmt::format("net.toml:22:19: process 'src' parameter 'gain' = {} is out of range; valid: 0 to 10", v == std::string("1e300") ? "1e+300" : v));
+  }
+  CHECK(f.error(with(text, "processor = \"a\"", "processor = \"a\"\nparams = { gain = \"2\" }")) ==
+        "net.toml:22:19: process 'src' parameter 'gain' must be a number, found a string");
+}
+
+TEST_CASE("an unknown key is an error, with the known ones") {
+  Fixture f;
+  const std::string text = kHead + kProcesses + kChannel;
+  CHECK(f.error(with(text, "b = \"b:0\"", "b = \"b:0\"\nlatency = 500")) ==
+        "net.toml:14:1: unknown key 'latency' in [[link]]; known: a, b, bitrate_mbps, jitter_us, latency_us, overhead_us");
+  CHECK(f.error(with(text, "id = \"a\"", "id = \"a\"\nkind_ = \"t800\"")) ==
+        "net.toml:7:1: unknown key 'kind_' in [[processor]]; known: host, id, kind");
+  CHECK(f.error(with(text, "name = \"src\"", "name = \"src\"\nprio = \"high\"")) ==
+        "net.toml:20:1: unknown key 'prio' in [[process]]; known: name, params, priority, processor, type");
+  CHECK(f.error(with(text, "to = \"dst.in\"", "to = \"dst.in\"\nbufer = \"fifo:2\"")) ==
+        "net.toml:29:1: unknown key 'bufer' in [[channel]]; known: buffer, from, to, via");
+  CHECK(f.error(with(text, "name = \"chain\"", "name = \"chain\"\nrouting_ = \"strict\"")) ==
+        "net.toml:4:1: unknown key 'routing_' in [network]; known: name, routing");
+}
+
+TEST_CASE("link numbers are finite and in range, link ends and FIFO sizes plain digits") {
+  Fixture f;
+  const std::string text = kHead + kProcesses + kChannel;
+  for (const char* v : {"nan", "inf", "-1", "1e10"}) {
+    CAPTURE(v);
+    CHECK(f.error(with(text, "b = \"b:0\"", std::string("b = \"b:0\"\nlatency_us = ") + v)) ==
+          fmt::format("net.toml:14:14: link a:0-b:0: 'latency_us' = {} is out of range; valid: 0 to 1000000000",
+                      v == std::string("1e10") ? "10000000000" : v));
+  }
+  CHECK(f.error(with(text, "b = \"b:0\"", "b = \"b:0\"\nbitrate_mbps = 0")) ==
+        "net.toml:14:16: link a:0-b:0: 'bitrate_mbps' = 0 is out of range; valid: 1e-06 to 1000000");
+  CHECK(f.error(with(text, "b = \"b:0\"", "b = \"b:0\"\njitter_us = \"5\"")) ==
+        "net.toml:14:13: link a:0-b:0: 'jitter_us' must be a number, found a string");
+  CHECK(f.error(with(text, "a = \"a:0\"", "a = \"a:+0\"")) ==
+        "net.toml:12:5: link a:+0: processor 'a' (t800) has 4 links, numbered 0 to 3; found link \"+0\"");
+  CHECK(f.error(with(text, "a = \"a:0\"", "a = \"a: 0\"")) ==
+        "net.toml:12:5: link a: 0: processor 'a' (t800) has 4 links, numbered 0 to 3; found link \" 0\"");
+  CHECK(f.error(text + "buffer = \"fifo:4xyz\"\n") ==
+        "net.toml:29:10: channel buffer \"fifo:4xyz\": a FIFO needs a size from 1 to 1000000, like \"fifo:4\"");
+  CHECK(f.error(text + "buffer = \"fifo:99999999999999999999\"\n") ==
+        "net.toml:29:10: channel buffer \"fifo:99999999999999999999\": a FIFO needs a size from 1 to 1000000, like \"fifo:4\"");
+}
+
+TEST_CASE("a file with no processes is refused") {
+  Fixture f;
+  CHECK(f.error("") == "net.toml:1:1: no processes; a topology needs at least one [[process]]");
+  CHECK(f.error("# nothing\n") == "net.toml:1:1: no processes; a topology needs at least one [[process]]");
+  CHECK(f.error(kHead) == "net.toml:1:1: no processes; a topology needs at least one [[process]]");
+  CHECK(f.error("[[processor]]\nid = \"\"\n") == "net.toml:2:6: processor: 'id' must not be empty");
+}
+
+TEST_CASE("a route that no path of links can carry is refused at load, not when building") {
+  Fixture f;
+  const std::string text = kHead + "[[processor]]\nid = \"d\"\n[[processor]]\nid = \"e\"\n[[link]]\na = \"d:0\"\nb = \"e:0\"\n" +
+                           with(kProcesses, "processor = \"c\"", "processor = \"d\"") + kChannel;
+  CHECK(f.error(text) ==
+        "net.toml:33:1: channel src.out -> dst.in: no path of links joins processors 'a' and 'd'; valid: a path of links, or "
+        "via = \"bus\" for a hardware path");
+  const auto t = topology::parse(kHead + kProcesses + kChannel, "net.toml", f.r);
+  CHECK(t.channels.at(0).route == std::vector<std::string>{"a", "b", "c"});
+}
+
+TEST_CASE("the registry's scenario check runs as part of loading, with the file's places") {
+  Fixture f;
+  f.r.set_scenario_check([](const topology::Topology& t) {
+    if (const toml::node* n = t.scenario.get("x")) {
+      throw topology::Error({t.file, static_cast<int>(n->source().begin.line), static_cast<int>(n->source().begin.column)}, "bad x");
+    }
+  });
+  CHECK(f.error("[scenario]\nx = 1\n") == "net.toml:2:5: bad x");
+  CHECK(f.error("scenario = 3\n") == "net.toml:1:12: 'scenario' must be a table ([scenario])");
+}
+
+TEST_CASE("a message is one line whatever the names hold, and a long name is cut") {
+  Fixture f;
+  CHECK(f.error(kHead + "[[process]]\nname = \"s\\nrc\\u001b[31m\"\ntype = \"source\"\nprocessor = \"z\"\n") ==
+        "net.toml:20:13: process 's\\nrc\\x1b[31m' placed on unknown processor 'z'; known: a, b, c");
+  const std::string long_name(300, 'x');
+  CHECK(f.error(kHead + "[[process]]\nname = \"" + long_name + "\"\ntype = \"source\"\nprocessor = \"z\"\n") ==
+        "net.toml:20:13: process '" + std::string(200, 'x') + "…' placed on unknown processor 'z'; known: a, b, c");
+}
+
+TEST_CASE("non-ASCII outside strings and comments is refused before toml++ sees it") {
+  Fixture f;
+  CHECK(f.error("\xc3\xa9\n") ==
+        "net.toml:1:1: unexpected character 'é' (U+00E9) outside a string or comment, where TOML allows only ASCII");
+  CHECK(f.error("[network] # é\nname = \"é\" \xc2\xa0\n") ==
+        "net.toml:2:12: unexpected character '\xc2\xa0' (U+00A0) outside a string or comment, where TOML allows only ASCII");
+  CHECK(f.error("# \xff\n") == "net.toml:1:3: invalid UTF-8 (byte 0xff); a topology file is UTF-8 text");
+  CHECK(f.error(kHead + "# é, ü\n[scenario]\nlabel = '''é'''\n" + kProcesses + kChannel) == "no error");
+}
+
+TEST_CASE("a topology file is read up to 64 MiB") {
+  Fixture f;
+  CHECK_THROWS_WITH_AS(topology::load("/dev/zero", f.r), "/dev/zero:1:1: the file is over 64 MiB, the most a topology file may hold",
+                       topology::Error);
+  CHECK_THROWS_WITH_AS(topology::load("/nonexistent.toml", f.r),
+                       "/nonexistent.toml:1:1: cannot open the topology file: No such file or directory", topology::Error);
 }
