@@ -54,3 +54,24 @@ add_test(NAME "tools/SIGINT stops a real-time run cleanly: actuators torque-off,
   COMMAND sh -c "rm -f sigint.json; $<TARGET_FILE:patchpanel> run ${PROJECT_SOURCE_DIR}/topology/yale_juggler.toml --clock realtime --duration 60 --quiet --summary-json sigint.json & pid=$!; sleep 3; kill -INT $pid; wait $pid; st=$?; [ $st -eq 0 ] && grep -q '\"interrupted\": true' sigint.json && grep -q '\"actuators_torque_off\": 3' sigint.json")
 add_test(NAME "tools/SIGTERM stops a real-time run on a thread per processor: actuators torque-off"
   COMMAND sh -c "rm -f sigterm.json; $<TARGET_FILE:patchpanel> run ${PROJECT_SOURCE_DIR}/topology/yale_juggler.toml --clock realtime --threads 0 --duration 60 --quiet --summary-json sigterm.json & pid=$!; sleep 3; kill -TERM $pid; wait $pid; st=$?; [ $st -eq 0 ] && grep -q '\"threads\": 13' sigterm.json && grep -q '\"actuators_torque_off\": 3' sigterm.json")
+
+# The command line refuses bad input up front in one line (issue 10). Each runs
+# patchpanel as a subprocess, every command under a timeout, the test under ctest's.
+set(patchpanel_cases
+  "numbers:a number option that is NaN, infinite or out of range is refused in one line"
+  "integers:an integer option with a sign, an exponent or past 2^64 is refused in one line"
+  "impulse:an --impulse that is not four finite numbers is refused in one line"
+  "figure_png:a --figure that is not .png is refused in one line"
+  "outputs_first:an output that cannot be opened is refused before the run, exit status 2"
+  "full_disk:a failed write at the end is exit status 1 in one line, the other outputs written"
+  "one_line:a message is one line whatever the names hold, and /dev/zero is read only up to 64 MiB"
+  "sigint_while_loading:SIGINT while the topology loads ends the command in one line, exit status 130")
+foreach(c IN LISTS patchpanel_cases)
+  string(REPLACE ":" ";" parts "${c}")
+  list(GET parts 0 id)
+  list(GET parts 1 sentence)
+  add_test(NAME "tools/${sentence}"
+    COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/patchpanel_test.py ${id} $<TARGET_FILE:patchpanel> ${PROJECT_SOURCE_DIR}
+            ${CMAKE_CURRENT_BINARY_DIR}/patchpanel_${id})
+  set_tests_properties("tools/${sentence}" PROPERTIES TIMEOUT 120)
+endforeach()

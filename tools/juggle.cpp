@@ -12,8 +12,10 @@
 #include <chrono>
 #include <csignal>
 #include <cmath>
+#include <cerrno>
 #include <cstdio>
-#include <fstream>
+#include <cstring>
+#include <string_view>
 #include <map>
 #include <random>
 #include <thread>
@@ -28,20 +30,56 @@ namespace tools {
 
 namespace {
 
+// An output file, opened before the run so that a bad path is refused before anything
+// runs (exit status 2), and closed after it with every write checked: a full disk is
+// exit status 1, and the other outputs are still written.
+class Output {
+ public:
+  Output(const std::string& path, std::string option) : path_(path), option_(std::move(option)) {
+    if (path.empty()) return;
+    file_ = std::fopen(path.c_str(), "wb");
+    if (!file_) throw UsageError(fmt::format("{}: cannot open '{}': {}", option_, path, std::strerror(errno)));
+  }
+  Output(const Output&) = delete;
+  Output& operator=(const Output&) = delete;
+  ~Output() {
+    if (file_) std::fclose(file_);
+  }
+  bool open() const { return file_ != nullptr; }
+  std::FILE* file() const { return file_; }
+  void write(std::string_view s) {
+    if (file_ && std::fwrite(s.data(), 1, s.size(), file_) != s.size() && !errno_) errno_ = errno;
+  }
+  /// Closes the file: what went wrong with it, in one line, or nothing.
+  std::string close() {
+    if (!file_) return {};
+    if (std::fflush(file_) != 0 && !errno_) errno_ = errno;
+    if (std::ferror(file_) && !errno_) errno_ = EIO;
+    if (std::fclose(file_) != 0 && !errno_) errno_ = errno;
+    file_ = nullptr;
+    return errno_ ? fmt::format("{}: cannot write '{}': {}", option_, path_, std::strerror(errno_)) : std::string();
+  }
+
+ private:
+  std::string path_, option_;
+  std::FILE* file_ = nullptr;
+  int errno_ = 0;
+};
+
 // An 8-bit BGR image as PNG, by libpng's simplified API. (OpenCV's imgcodecs would do it
 // too, but it loads some 120 shared libraries, GDCM's and libheif's among them, whose
 // start-up costs every run of patchpanel about 70 ms.)
-void write_png(const std::string& path, const cv::Mat& bgr) {
+void write_png(std::FILE* file, const std::string& path, const cv::Mat& bgr) {
   CV_Assert(bgr.type() == CV_8UC3 && bgr.isContinuous());
   png_image image{};
   image.version = PNG_IMAGE_VERSION;
   image.width = static_cast<png_uint_32>(bgr.cols);
   image.height = static_cast<png_uint_32>(bgr.rows);
   image.format = PNG_FORMAT_BGR;
-  if (!png_image_write_to_file(&image, path.c_str(), 0, bgr.data, static_cast<png_int_32>(bgr.step), nullptr)) {
+  if (!png_image_write_to_stdio(&image, file, 0, bgr.data, static_cast<png_int_32>(bgr.step), nullptr)) {
     const std::string why = image.message;
     png_image_free(&image);
-    throw std::runtime_error(fmt::format("figure: cannot write '{}': {}", path, why));
+    throw std::runtime_error(fmt::format("--figure: cannot write '{}': {}", path, why));
   }
 }
 
@@ -78,7 +116,7 @@ ApexStats apex_stats(const nodes::Recorder& r, const sim::Vec3& target) {
 }
 
 // The paper's Figure 2: the ball's trajectory in the X-Y, X-Z and Y-Z planes.
-void write_figure(const std::string& path, const nodes::Recorder& r, const sim::Vec3& target) {
+void write_figure(std::FILE* file, const std::string& path, const nodes::Recorder& r, const sim::Vec3& target) {
   constexpr int kPanel = 420, kMargin = 50;
   cv::Mat img(kPanel + 2 * kMargin, 3 * kPanel + 4 * kMargin, CV_8UC3, cv::Scalar(255, 255, 255));
   struct Axis {
@@ -118,46 +156,59 @@ void write_figure(const std::string& path, const nodes::Recorder& r, const sim::
                 cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
     cv::putText(img, v.name, {origin.x + 4, origin.y + 14}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   }
-  write_png(path, img);
+  write_png(file, path, img);
 }
 
 }  // namespace
 
+void check_writable(const std::string& path, const std::string& option) {
+  Output test(path, option);
+  if (const std::string e = test.close(); !e.empty()) throw UsageError(e);
+}
+
 int run(const RunOptions& o) {
-  topology::Registry registry;
-  nodes::register_juggler(registry);
-  topology::Topology topo = topology::load(o.topology, registry);
-  if (o.predictor_off) {
-    for (auto& p : topo.processes) {
-      if (p.type == "observer") p.params.insert_or_assign("predictor", false);
-    }
-  }
+  // SIGINT and SIGTERM are caught from the start: one that comes while the file is
+  // loaded or the network built ends the command in one line (below), not by the signal.
+  g_interrupted = 0;
+  g_kernel = nullptr;
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  // Options that do not fit together, before anything is read.
   if (o.clock != "virtual" && o.clock != "realtime") {
-    fmt::print(stderr, "patchpanel: --clock {}: not known; valid: virtual, realtime\n", o.clock);
-    return 2;
-  }
-  auto run = std::make_unique<nodes::JugglerRun>();
-  run->scenario = nodes::scenario_from(topo, o.seed);
-  for (const auto& i : o.impulses) run->scenario.perturbations.push_back({i[0], sim::Vec3(i[1], i[2], i[3])});
-  std::ofstream log;
-  if (!o.log_path.empty()) {
-    log.open(o.log_path);
-    if (!log) throw std::runtime_error(fmt::format("--log: cannot write '{}'", o.log_path));
-    log << "t_s,ball_x,ball_y,ball_z,est_x,est_y,est_z,q1,q2,q3,qref1,qref2,qref3,tau1,tau2,tau3,impacts\n";
-    run->recorder.log_line = [&](const std::string& line) { log << line << '\n'; };
+    throw UsageError(fmt::format("--clock {}: not known; valid: virtual, realtime", o.clock));
   }
   // One kernel in virtual time; in real time one per thread, each processor on the
   // kernel of its thread (a pool of --threads; 0: a thread for every processor).
   const bool realtime = o.clock == "realtime";
   if (!realtime && (o.threads != 1 || o.spin_us != 0)) {
-    fmt::print(stderr, "patchpanel: --threads and --spin-us apply to --clock realtime; virtual time runs on one thread\n");
-    return 2;
+    throw UsageError("--threads and --spin-us apply to --clock realtime; virtual time runs on one thread");
+  }
+  topology::Registry registry;
+  nodes::register_juggler(registry);
+  topology::Topology topo = topology::load(o.topology, registry);  // everything checked, scenario included
+  if (o.predictor_off) {
+    for (auto& p : topo.processes) {
+      if (p.type == "observer") p.params.insert_or_assign("predictor", false);
+    }
   }
   const std::size_t n_kernels =
       realtime ? (o.threads == 0 ? topo.processors.size() : std::min<std::size_t>(o.threads, topo.processors.size())) : 1;
-  if (n_kernels > 1 && !o.trace_path.empty()) {
-    fmt::print(stderr, "patchpanel: --trace: a trace needs one thread; add --threads 1\n");
-    return 2;
+  if (n_kernels > 1 && !o.trace_path.empty()) throw UsageError("--trace: a trace needs one thread; add --threads 1");
+  // Every output is opened now, so that a bad path costs no run.
+  Output summary_file(o.summary_path, "--summary-json");
+  Output figure_file(o.figure_path, "--figure");
+  Output log(o.log_path, "--log");
+  if (!o.trace_path.empty()) check_writable(o.trace_path, "--trace");
+
+  auto run = std::make_unique<nodes::JugglerRun>();
+  run->scenario = nodes::scenario_from(topo, o.seed);
+  for (const auto& i : o.impulses) run->scenario.perturbations.push_back({i[0], sim::Vec3(i[1], i[2], i[3])});
+  if (log.open()) {
+    log.write("t_s,ball_x,ball_y,ball_z,est_x,est_y,est_z,q1,q2,q3,qref1,qref2,qref3,tau1,tau2,tau3,impacts\n");
+    run->recorder.log_line = [&](const std::string& line) {
+      log.write(line);
+      log.write("\n");
+    };
   }
   std::vector<std::unique_ptr<csp::Kernel>> kernels;
   for (std::size_t i = 0; i < n_kernels; ++i) kernels.push_back(std::make_unique<csp::Kernel>(o.seed));
@@ -175,12 +226,14 @@ int run(const RunOptions& o) {
   }
   // SIGINT and SIGTERM end the run cleanly: the emergency stop line is set, the
   // network runs on for kStopGrace so that every actuator goes torque-off, then stops;
-  // summary, log and trace are written as for a run that reached its duration.
+  // summary, log and trace are written as for a run that reached its duration. One
+  // that came before the run started ends the command here: nothing ran.
+  if (g_interrupted) {
+    fmt::print(stderr, "patchpanel: interrupted before the run started; nothing ran\n");
+    return 130;
+  }
   bool interrupted = false;
-  g_interrupted = 0;
   g_kernel = realtime ? nullptr : &k;
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
   constexpr double kStopGrace = 0.02;
   auto order_torque_off = [&] { run->emergency_stop.store(true, std::memory_order_release); };
   auto now_s = [&] { return csp::seconds(threads ? threads->now() : k.now()); };
@@ -300,21 +353,38 @@ int run(const RunOptions& o) {
     timing["processes"] = misses;
     j["timing"] = timing;
   }
-  const std::string summary = j.dump(2);
-  if (!o.summary_path.empty()) {
-    std::ofstream f(o.summary_path);
-    if (!f) throw std::runtime_error(fmt::format("--summary-json: cannot write '{}'", o.summary_path));
-    f << summary << '\n';
+  // Each output is written and checked on its own: one that fails does not stop the others.
+  std::vector<std::string> failed;
+  auto check = [&](const std::string& e) {
+    if (!e.empty()) failed.push_back(e);
+    return e.empty();
+  };
+  summary_file.write(j.dump(2) + "\n");
+  const bool summary_ok = check(summary_file.close());
+  bool figure_ok = figure_file.open();
+  if (figure_ok) {
+    try {
+      write_figure(figure_file.file(), o.figure_path, r, target);
+    } catch (const std::exception& e) {
+      figure_ok = check(e.what());
+    }
+    figure_ok = check(figure_file.close()) && figure_ok;
   }
-  if (!o.figure_path.empty()) write_figure(o.figure_path, r, target);
+  const bool log_ok = check(log.close());
   fmt::print("{}: {:.0f} s simulated in {:.1f} s ({:.0f}x real time){}: {} impacts, {} drops, longest run {} impacts; "
              "apex error {:.1f} cm rms in height, {:.1f} cm horizontally (after the first 20 impacts of each run)\n",
              topo.name, t_end, wall_s, t_end / wall_s, interrupted ? ", interrupted" : "", r.impacts.size(), r.drops,
              r.longest_run_impacts, s.height_rms * 100, s.horizontal_rms * 100);
-  if (!o.summary_path.empty()) fmt::print("summary: {}\n", o.summary_path);
-  if (!o.figure_path.empty()) fmt::print("figure:  {}\n", o.figure_path);
-  if (!o.log_path.empty()) fmt::print("log:     {}\n", o.log_path);
+  if (!o.summary_path.empty() && summary_ok) fmt::print("summary: {}\n", o.summary_path);
+  if (!o.figure_path.empty() && figure_ok) fmt::print("figure:  {}\n", o.figure_path);
+  if (!o.log_path.empty() && log_ok) fmt::print("log:     {}\n", o.log_path);
   if (!o.trace_path.empty()) fmt::print("trace:   {}\n", o.trace_path);
+  if (!failed.empty()) {
+    std::string line;
+    for (const auto& f : failed) line += (line.empty() ? "" : "; ") + f;
+    fmt::print(stderr, "patchpanel: {}\n", topology::one_line(line));
+    return 1;
+  }
   return 0;
 }
 
@@ -362,12 +432,15 @@ int trials(const TrialOptions& o) {
 int topo(const std::string& path, const std::string& dot_path) {
   topology::Registry registry;
   nodes::register_juggler(registry);
-  const topology::Topology t = topology::load(path, registry);
+  const topology::Topology t = topology::load(path, registry);  // the same validation as `run`
+  Output dot(dot_path, "--dot");
   fmt::print("{}", topology::summary(t));
-  if (!dot_path.empty()) {
-    std::ofstream f(dot_path);
-    if (!f) throw std::runtime_error(fmt::format("--dot: cannot write '{}'", dot_path));
-    f << topology::dot(t, registry);
+  if (dot.open()) {
+    dot.write(topology::dot(t, registry));
+    if (const std::string e = dot.close(); !e.empty()) {
+      fmt::print(stderr, "patchpanel: {}\n", topology::one_line(e));
+      return 1;
+    }
     fmt::print("DOT written to {}\n", dot_path);
   }
   return 0;

@@ -3,10 +3,21 @@
 
 #include <cstdint>
 #include <array>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
 namespace tools {
+
+/// A bad option found by a command (an output that cannot be opened, an option that
+/// does not fit the others): exit status 2, like bad input.
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+/// Opens `path` for writing and closes it again, so that an output written later (a
+/// trace) is known to be writable before the run; throws UsageError naming `option`.
+void check_writable(const std::string& path, const std::string& option);
 
 struct RunOptions {
   std::string topology;
@@ -39,7 +50,9 @@ struct TrialOptions {
 /// Runs the trials; returns the process exit status.
 int trials(const TrialOptions& o);
 
-/// Runs the juggler's network; returns the process exit status.
+/// Runs the juggler's network; returns the process exit status: 0, 1 if an output
+/// could not be written at the end (the others are still written), 2 for bad input
+/// found before the run, 130 if SIGINT or SIGTERM came before the run started.
 int run(const RunOptions& o);
 
 /// Validates a topology and prints its summary (and DOT to `dot_path` if given).

@@ -1,13 +1,17 @@
-// tools/patchpanel.cpp: the command line. Subcommands each do one job and exit
-// non-zero with a one-line message on bad input.
+// tools/patchpanel.cpp: the command line. Subcommands each do one job; bad input (an
+// option, a file) is one line on stderr and exit status 2, a failure while running is
+// one line and exit status 1. Every value is checked whole (tools/options.hpp).
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <exception>
 
 #include "commstime.hpp"
 #include "juggle.hpp"
+#include "options.hpp"
 #include "topology/topology.hpp"
 
 int main(int argc, char** argv) {
@@ -18,7 +22,7 @@ int main(int argc, char** argv) {
   std::uint64_t loops = 1'000'000;
   bool par_delta = false;
   std::string trace;
-  ct->add_option("--loops", loops, "values sent round the ring")->capture_default_str()->check(CLI::Range(std::uint64_t{1}, std::uint64_t{1} << 40));
+  ct->add_option("--loops", loops, "values sent round the ring")->capture_default_str()->check(tools::integer_in(1, std::uint64_t{1} << 40));
   ct->add_flag("--par-delta", par_delta, "delta outputs its two copies in a PAR (default: SEQ)");
   ct->add_option("--trace", trace, "write a Chrome trace-event JSON file (opens in Perfetto)");
 
@@ -31,36 +35,39 @@ int main(int argc, char** argv) {
   run->add_option("--spin-us", ro.spin_us,
                   "real time: each thread watches this long for a message before it sleeps (lower latency "
                   "between threads, more CPU)")
-      ->check(CLI::Range(0, 100000))
+      ->check(tools::number_in(0, 100000))
       ->capture_default_str();
   run->add_option("--threads", ro.threads,
                   "real time: threads to run the processors on, processor i of the file on thread i mod N; "
                   "0: one thread per processor")
-      ->check(CLI::Range(0, 256))
+      ->check(tools::integer_in(0, 256))
       ->capture_default_str();
-  run->add_option("--duration", ro.duration_s, "seconds of simulated time")->check(CLI::Range(0.001, 1e7))->capture_default_str();
-  run->add_option("--seed", ro.seed, "seed of every random stream (noise, paddle, jitter)")->capture_default_str();
+  run->add_option("--duration", ro.duration_s, "seconds of simulated time")->check(tools::number_in(0.001, 1e7))->capture_default_str();
+  run->add_option("--seed", ro.seed, "seed of every random stream (noise, paddle, jitter)")
+      ->check(tools::integer_in(0, UINT64_MAX))
+      ->capture_default_str();
   run->add_option("--trace", ro.trace_path, "write a Chrome trace-event JSON file (large: use short runs)");
   run->add_option("--log", ro.log_path, "write a CSV log: time, ball, estimate, q, q_d, torques, impacts (1 kHz)");
   run->add_option("--summary-json", ro.summary_path, "write the run's statistics as JSON");
-  run->add_option("--figure", ro.figure_path, "write the paper's Figure 2 (trajectory projections) as PNG");
+  run->add_option("--figure", ro.figure_path, "write the paper's Figure 2 (trajectory projections) as PNG")
+      ->check(tools::ending_in(".png", "PNG"));
   run->add_flag("--no-predictor", ro.predictor_off, "switch the predictor off (the observer's estimate is used as if current)");
   std::vector<std::string> impulses;
-  run->add_option("--impulse", impulses, "push the ball at a time: T,DVX,DVY,DVZ (s, m/s); repeatable");
+  run->add_option("--impulse", impulses, "push the ball at a time: T,DVX,DVY,DVZ (s, m/s); repeatable")->check(tools::impulse());
   bool quiet = false;
   run->add_flag("--quiet", quiet, "no progress line");
 
   tools::TrialOptions to;
   auto* trials = app.add_subcommand("trials", "juggle from random initial ball states and count those that settle");
   trials->add_option("topology", to.topology, "topology file")->required()->check(CLI::ExistingFile);
-  trials->add_option("--trials", to.trials, "how many")->check(CLI::Range(1, 100000))->capture_default_str();
-  trials->add_option("--seed", to.seed, "seed of the draws and of each trial's noise");
-  trials->add_option("--duration", to.duration_s, "seconds of simulated time per trial")->check(CLI::Range(1.0, 1e5))->capture_default_str();
-  trials->add_option("--box-xy", to.box_xy_m, "start within ± this many m of the target, horizontally")->check(CLI::Range(0.0, 0.3));
-  trials->add_option("--z-min", to.z_min_m, "lowest start height, m")->check(CLI::Range(0.1, 2.0));
-  trials->add_option("--z-max", to.z_max_m, "highest start height, m")->check(CLI::Range(0.1, 2.0));
-  trials->add_option("--v-xy", to.v_xy_m_s, "initial horizontal speed within ± this, m/s")->check(CLI::Range(0.0, 2.0));
-  trials->add_option("--v-z", to.v_z_m_s, "initial vertical speed within ± this, m/s")->check(CLI::Range(0.0, 5.0));
+  trials->add_option("--trials", to.trials, "how many")->check(tools::integer_in(1, 100000))->capture_default_str();
+  trials->add_option("--seed", to.seed, "seed of the draws and of each trial's noise")->check(tools::integer_in(0, UINT64_MAX / 1000 - 1));
+  trials->add_option("--duration", to.duration_s, "seconds of simulated time per trial")->check(tools::number_in(1.0, 1e5))->capture_default_str();
+  trials->add_option("--box-xy", to.box_xy_m, "start within ± this many m of the target, horizontally")->check(tools::number_in(0.0, 0.3));
+  trials->add_option("--z-min", to.z_min_m, "lowest start height, m")->check(tools::number_in(0.1, 2.0));
+  trials->add_option("--z-max", to.z_max_m, "highest start height, m")->check(tools::number_in(0.1, 2.0));
+  trials->add_option("--v-xy", to.v_xy_m_s, "initial horizontal speed within ± this, m/s")->check(tools::number_in(0.0, 2.0));
+  trials->add_option("--v-z", to.v_z_m_s, "initial vertical speed within ± this, m/s")->check(tools::number_in(0.0, 5.0));
 
   std::string topo_path, dot_path;
   auto* topo = app.add_subcommand("topo", "validate a topology file and print its summary");
@@ -71,46 +78,52 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     if (e.get_exit_code() == 0) return app.exit(e);  // --help
-    fmt::print(stderr, "patchpanel: {}; see 'patchpanel --help'\n", e.what());
+    fmt::print(stderr, "patchpanel: {}; see 'patchpanel --help'\n", topology::one_line(e.what()));
     return 2;
   }
-  try {
-    if (*run) {
-      ro.progress = !quiet;
-      for (const std::string& s : impulses) {
-        std::array<double, 4> v{};
-        if (std::sscanf(s.c_str(), "%lf,%lf,%lf,%lf", &v[0], &v[1], &v[2], &v[3]) != 4) {
-          fmt::print(stderr, "patchpanel: --impulse {}: expected T,DVX,DVY,DVZ like 10.3,0.3,0,0\n", s);
+  // The subcommand: bad input is exit status 2, a failure while running 1.
+  auto dispatch = [&]() -> int {
+    try {
+      if (*run) {
+        ro.progress = !quiet;
+        for (const std::string& s : impulses) ro.impulses.push_back(tools::impulse_values(s));
+        return tools::run(ro);
+      }
+      if (*trials) {
+        if (to.z_min_m > to.z_max_m) {
+          fmt::print(stderr, "patchpanel: --z-min {} is above --z-max {}\n", to.z_min_m, to.z_max_m);
           return 2;
         }
-        ro.impulses.push_back(v);
+        return tools::trials(to);
       }
-      return tools::run(ro);
-    }
-    if (*trials) {
-      if (to.z_min_m > to.z_max_m) {
-        fmt::print(stderr, "patchpanel: --z-min {} is above --z-max {}\n", to.z_min_m, to.z_max_m);
-        return 2;
+      if (*topo) return tools::topo(topo_path, dot_path);
+      if (*ct) {
+        const auto r = demos::run_commstime(loops, par_delta ? demos::Delta::par : demos::Delta::seq, trace);
+        fmt::print("commstime ({} delta): {} loops in {:.3f} s wall: {:.1f} ns per loop, {:.2f} ns per communication\n",
+                   par_delta ? "PAR" : "SEQ", r.loops, r.wall_seconds, r.ns_per_loop(), r.ns_per_comm());
+        if (r.last_value != r.loops - 1) {
+          fmt::print(stderr, "patchpanel: commstime: last value {} but expected {}\n", r.last_value, r.loops - 1);
+          return 1;
+        }
+        if (!trace.empty()) fmt::print("trace written to {}\n", trace);
       }
-      return tools::trials(to);
+    } catch (const topology::Error& e) {
+      fmt::print(stderr, "{}\n", e.what());  // bad input: one line, file:line:col first
+      return 2;
+    } catch (const tools::UsageError& e) {
+      fmt::print(stderr, "patchpanel: {}\n", topology::one_line(e.what()));
+      return 2;
+    } catch (const std::exception& e) {
+      fmt::print(stderr, "patchpanel: {}\n", topology::one_line(e.what()));
+      return 1;
     }
-    if (*topo) return tools::topo(topo_path, dot_path);
-    if (*ct) {
-      const auto r = demos::run_commstime(loops, par_delta ? demos::Delta::par : demos::Delta::seq, trace);
-      fmt::print("commstime ({} delta): {} loops in {:.3f} s wall: {:.1f} ns per loop, {:.2f} ns per communication\n",
-                 par_delta ? "PAR" : "SEQ", r.loops, r.wall_seconds, r.ns_per_loop(), r.ns_per_comm());
-      if (r.last_value != r.loops - 1) {
-        fmt::print(stderr, "patchpanel: commstime: last value {} but expected {}\n", r.last_value, r.loops - 1);
-        return 1;
-      }
-      if (!trace.empty()) fmt::print("trace written to {}\n", trace);
-    }
-  } catch (const topology::Error& e) {
-    fmt::print(stderr, "{}\n", e.what());  // bad input: one line, file:line:col first
-    return 2;
-  } catch (const std::exception& e) {
-    fmt::print(stderr, "patchpanel: {}\n", e.what());
-    return 1;
+    return 0;
+  };
+  const int status = dispatch();
+  // Standard output may be a full disk or a closed pipe: that is a failure too.
+  if (std::fflush(stdout) != 0 || std::ferror(stdout)) {
+    fmt::print(stderr, "patchpanel: cannot write standard output: {}\n", std::strerror(errno));
+    return status == 0 ? 1 : status;
   }
-  return 0;
+  return status;
 }
