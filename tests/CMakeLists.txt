@@ -75,3 +75,13 @@ foreach(c IN LISTS patchpanel_cases)
             ${CMAKE_CURRENT_BINARY_DIR}/patchpanel_${id})
   set_tests_properties("tools/${sentence}" PROPERTIES TIMEOUT 120)
 endforeach()
+
+# Broken topology files, each refused with its one line (tests/topology/broken/EXPECTED),
+# and mutations of the Figure 4 file: patchpanel as a subprocess, as above.
+add_test(NAME "topology/every broken file of the corpus gives its one line, from topo and from run"
+  COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/topology/corpus_test.py $<TARGET_FILE:patchpanel> ${CMAKE_CURRENT_SOURCE_DIR}/topology/broken)
+add_test(NAME "topology/every invalid mutation of yale_juggler.toml is refused in one line naming the file"
+  COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/topology/mutation_test.py $<TARGET_FILE:patchpanel>
+          ${PROJECT_SOURCE_DIR}/topology/yale_juggler.toml ${CMAKE_CURRENT_BINARY_DIR}/mutations)
+set_tests_properties("topology/every broken file of the corpus gives its one line, from topo and from run"
+  "topology/every invalid mutation of yale_juggler.toml is refused in one line naming the file" PROPERTIES TIMEOUT 120)
