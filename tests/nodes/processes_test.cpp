@@ -178,7 +178,8 @@ double torque_at(double t) {
 
 TEST_CASE("an actuator passes commands within the motor's limit and clamps the rest") {
   for (const auto& [cmd, expected] : {std::pair{12.0, 12.0}, std::pair{500.0, 60.0}, std::pair{-500.0, -60.0}}) {
-    CAPTURE(cmd);
+    const double command = cmd;  // CAPTURE's lambda cannot capture a structured binding in clang before 16
+    CAPTURE(command);
     Rig rig;
     rig.build(actuator_rig(cmd, 1e9, -1.5, 0));
     rig.run_until(csp::milliseconds(20));
