@@ -82,7 +82,10 @@ struct InputGuard final : detail::Guard<InputGuard<T, F>> {
   std::optional<T> slot;
 
   bool ready(const Kernel&, const ProcessState&) const override { return ch->input_ready(); }
-  void commit() override { ch->take(slot); }
+  void commit() override {
+    ch->hold_reader(detail::current());
+    ch->take(slot);
+  }
   void enable(AltState* alt, int i, Kernel&, const ProcessState&) override {
     ch->enable_input(alt, &slot, i);
   }
@@ -93,16 +96,22 @@ struct InputGuard final : detail::Guard<InputGuard<T, F>> {
   bool reads() const override { return true; }
 };
 
-/// Output guard: ready when the reader is waiting. Local channels only.
+/// Output guard: ready when the reader is waiting. Channels within one kernel, without
+/// a link, only: building one on any other channel throws std::logic_error.
 template <class T, class F>
 struct OutputGuard final : detail::Guard<OutputGuard<T, F>> {
-  OutputGuard(Channel<T>* c, T v, F f) : ch(c), value(std::move(v)), body(std::move(f)) {}
+  OutputGuard(Channel<T>* c, T v, F f) : ch(c), value(std::move(v)), body(std::move(f)) {
+    ch->check_output_guard();  // refused whether or not the reader is already waiting
+  }
   Channel<T>* ch;
   T value;
   F body;
 
   bool ready(const Kernel&, const ProcessState&) const override { return ch->output_ready(); }
-  void commit() override { ch->give(value); }
+  void commit() override {
+    ch->hold_writer(detail::current());
+    ch->give(value);
+  }
   void enable(AltState* alt, int i, Kernel&, const ProcessState&) override {
     ch->enable_output(alt, &value, i);
   }

@@ -3,11 +3,17 @@
 
 #include <fmt/format.h>
 
+#include <cstdio>
+#include <cstdlib>
+
 #include "csp/alt.hpp"
 
 namespace csp {
 
 namespace {
+void attach(EndHolder& e, ProcessState& p);
+void detach(EndHolder& e);
+
 void wake_poisoned(Waiter& slot) {
   if (!slot.proc) return;
   const Waiter x = std::exchange(slot, {});
@@ -20,54 +26,165 @@ void wake_poisoned(Waiter& slot) {
 }
 }  // namespace
 
+namespace {
+// Channels made outside any process: "channel0", "channel1", ... per thread.
+thread_local std::uint64_t t_unowned_channels = 0;
+
+std::string default_name() {
+  if (ProcessState* p = detail::t_current) return fmt::format("{}.channel{}", p->name(), p->channels_made_++);
+  return fmt::format("channel{}", t_unowned_channels++);
+}
+}  // namespace
+
+ChannelCore::ChannelCore(std::string name, Link* link)
+    : name_(name.empty() ? default_name() : std::move(name)), link_(link), slow_(link != nullptr) {}
+
+ChannelCore::~ChannelCore() {
+  ProcessState* waiter = reader_.proc ? reader_.proc : writer_.proc;
+  if (waiter) {
+    const bool waiter_reads = waiter == reader_.proc;
+    if (crosses_kernels() && (reader_kernel_->running() || writer_kernel_->running())) {
+      // The other kernel's thread may be touching this channel: nothing safe is left.
+      std::fprintf(stderr, "channel '%s' destroyed while its kernels run, with a process %s it\n",
+                   name_.c_str(), waiter_reads ? "reading" : "writing");
+      std::abort();
+    }
+    Kernel& k = kernel_of(*waiter);
+    (reader_kernel_ ? *reader_kernel_ : k).cancel(&arrival_);
+    (writer_kernel_ ? *writer_kernel_ : k).cancel(&ack_);
+    if (!k.failing()) {
+      k.fail(fmt::format("channel '{}' destroyed while process '{}' on processor '{}' was {} it", name_,
+                         waiter->name(), waiter->processor_->name(), waiter_reads ? "reading" : "writing"),
+             waiter);
+    }
+    for (Waiter* w : {&reader_, &writer_}) {
+      if (!w->proc) continue;
+      // Nothing can wake it now: it stays blocked, and is reported as orphaned.
+      if (w->alt) w->alt->woken = true;
+      w->proc->wait_ = WaitKind::orphaned;
+      w->proc->wait_object_ = nullptr;
+      *w = {};
+    }
+  }
+  if (reader_end_.proc) detach(reader_end_);
+  if (writer_end_.proc) detach(writer_end_);
+}
+
+void ChannelCore::drop_poisoned_arrival() {
+  arrived_ = false;
+  if (crosses_kernels()) {
+    writer_kernel_->post([this] { wake_poisoned(writer_); });
+  } else {
+    wake_poisoned(writer_);
+  }
+}
+
 void ChannelCore::poison() {
   if (poisoned_.exchange(true, std::memory_order_acq_rel)) return;
   if (crosses_kernels()) {
-    // Each kernel wakes its own side's waiter and drops its own side's event.
+    // The reader's kernel decides the writer's fate, since only it knows whether the
+    // message was taken: taken, the acknowledgement is already on its way and the write
+    // completes; not yet taken (or still to arrive), the message is dropped and the
+    // writer is told of the poison. The writer's kernel does nothing on its own.
     reader_kernel_->post([this] {
-      reader_kernel_->cancel(&arrival_);
-      arrived_ = false;
+      if (arrival_.scheduled() || arrived_) {
+        reader_kernel_->cancel(&arrival_);
+        arrived_ = false;
+        writer_kernel_->post([this] { wake_poisoned(writer_); });
+      }
       wake_poisoned(reader_);
-    });
-    writer_kernel_->post([this] {
-      writer_kernel_->cancel(&ack_);
-      wake_poisoned(writer_);
     });
     return;
   }
   slow_ = true;
-  if (link_) {
+  if (link_ && !ack_.scheduled()) {
+    // A message the reader has taken is delivered: its acknowledgement still completes
+    // the write. Only a message not yet taken is dropped, and its write fails.
     Kernel& k = link_->end(0).kernel();
     k.cancel(&arrival_);
-    k.cancel(&ack_);
     arrived_ = false;
   }
   wake_poisoned(reader_);
-  wake_poisoned(writer_);
+  if (!ack_.scheduled()) wake_poisoned(writer_);
 }
 
 void ChannelCore::enable_input(AltState* alt, void* slot, int guard) {
+  hold_reader(*alt->proc);
+  // The same channel in two guards of one ALT: the first enabled one stands for both.
+  if (reader_.alt == alt) return;
+  if (writer_.alt == alt) misuse("ALT input", "the same ALT also writes it");
   if (reader_.proc) misuse("ALT input", "another process is already reading it");
   if (link_) check_reader_end(*alt->proc);
   reader_ = {alt->proc, alt, slot, guard};
 }
 
 void ChannelCore::enable_output(AltState* alt, void* value, int guard) {
+  check_output_guard();
+  hold_writer(*alt->proc);
+  if (writer_.alt == alt) return;
+  if (reader_.alt == alt) misuse("ALT output", "the same ALT also reads it");
+  if (writer_.proc) misuse("ALT output", "another process is already writing it");
+  writer_ = {alt->proc, alt, value, guard};
+}
+
+void ChannelCore::refuse_output_guard() const {
   if (crosses_kernels()) {
     throw std::logic_error(fmt::format(
         "ALT output on channel '{}': output guards need a channel within a processor, "
         "and this one joins processors run by different threads",
         name_));
   }
-  if (link_) {
-    throw std::logic_error(fmt::format(
-        "ALT output on channel '{}': output guards need a channel within a processor, "
-        "and this one runs over link {}",
-        name_, link_->label()));
-  }
-  if (writer_.proc) misuse("ALT output", "another process is already writing it");
-  writer_ = {alt->proc, alt, value, guard};
+  throw std::logic_error(fmt::format(
+      "ALT output on channel '{}': output guards need a channel within a processor, "
+      "and this one runs over link {}",
+      name_, link_->label()));
 }
+
+namespace {
+// The process that `p` is part of: its PAR's parent, or the caller of a SEQ call.
+const ProcessState* parent_of(const ProcessState& p) {
+  return p.caller_ ? p.caller_ : p.join_ ? p.join_->parent : nullptr;
+}
+void attach(EndHolder& e, ProcessState& p) {
+  e.proc = &p;
+  e.prev = nullptr;
+  e.next = p.held_;
+  if (p.held_) p.held_->prev = &e;
+  p.held_ = &e;
+}
+void detach(EndHolder& e) {
+  if (e.prev) e.prev->next = e.next; else e.proc->held_ = e.next;
+  if (e.next) e.next->prev = e.prev;
+  e = {e.channel, e.input, nullptr, nullptr, nullptr};
+}
+}  // namespace
+
+void ChannelCore::claim(EndHolder& e, ProcessState& p) {
+  if (e.proc) {
+    // A live holder may hand the end down to a PAR branch or a SEQ call it waits for.
+    bool ancestor = false;
+    for (const ProcessState* a = parent_of(p); a && !ancestor; a = parent_of(*a)) ancestor = a == e.proc;
+    if (!ancestor) {
+      throw std::logic_error(fmt::format(
+          "{} on channel '{}': processes '{}' and '{}' both {} it (channels are one-to-one)",
+          e.input ? "read" : "write", name_, e.proc->name(), p.name(), e.input ? "read" : "write"));
+    }
+    detach(e);
+  }
+  attach(e, p);
+}
+
+void ChannelCore::let_go(EndHolder& e) {
+  Waiter& w = e.input ? reader_ : writer_;
+  if (w.proc == e.proc) w = {};
+  detach(e);
+}
+
+namespace detail {
+void unbound_end(const char* type) {
+  throw std::logic_error(fmt::format("channel end used but never bound: a default-constructed csp::{}<T>", type));
+}
+}  // namespace detail
 
 void ChannelCore::misuse(const char* op, const char* what) const {
   throw std::logic_error(fmt::format("{} on channel '{}': {} (channels are one-to-one)", op, name_, what));

@@ -12,7 +12,13 @@
 //     the message and its acknowledgement go by Kernel::post, timed by the link's
 //     model if there is a link (else at once). Each side's state (the waiting writer;
 //     the waiting reader and the arrived message) is touched only by its own kernel.
-// Misuse (two readers, or two writers) throws std::logic_error naming the channel.
+//   - each end is held by one process at a time (EndHolder): the first to use it, until
+//     it ends or hands the end to a PAR branch or SEQ call it waits for. A process that
+//     uses an end another live process holds is misuse, caught at its first use.
+//   - a channel destroyed while a process waits on it, or with a message on its link,
+//     fails the run naming both (the process would otherwise wait on freed memory).
+// Misuse (two readers, or two writers) throws std::logic_error naming the channel and
+// both processes.
 #pragma once
 
 #include <atomic>
@@ -62,11 +68,15 @@ struct Waiter {
 /// The untyped part of a channel.
 class ChannelCore {
  public:
-  explicit ChannelCore(std::string name, Link* link)
-      : name_(std::move(name)), link_(link), slow_(link != nullptr) {}
+  /// An empty name gives a unique one: the creating process's name and a count.
+  explicit ChannelCore(std::string name, Link* link);
   ChannelCore(const ChannelCore&) = delete;
   ChannelCore& operator=(const ChannelCore&) = delete;
-  virtual ~ChannelCore() = default;
+  virtual ~ChannelCore();
+
+  /// Lets go of an end whose holder is ending (ProcessState's destructor), with any
+  /// wait of the holder's registered on that end.
+  void let_go(EndHolder& e);
 
   const std::string& name() const { return name_; }
   Link* link() const { return link_; }
@@ -91,6 +101,20 @@ class ChannelCore {
   /// A writer would not have to wait (local channels only).
   bool output_ready() const { return poisoned() || reader_.offered(); }
 
+  /// Throws unless an ALT may offer to write on this channel whatever its reader is
+  /// doing: output guards need a channel within one kernel and without a link.
+  void check_output_guard() const {
+    if (link_ || crosses_kernels()) [[unlikely]] refuse_output_guard();
+  }
+  /// Makes `p` the holder of the reading (writing) end, or throws if another live
+  /// process holds it.
+  [[gnu::always_inline]] void hold_reader(ProcessState& p) {
+    if (reader_end_.proc != &p) [[unlikely]] claim(reader_end_, p);
+  }
+  [[gnu::always_inline]] void hold_writer(ProcessState& p) {
+    if (writer_end_.proc != &p) [[unlikely]] claim(writer_end_, p);
+  }
+
   /// Enables an ALT input guard on this channel.
   void enable_input(AltState* alt, void* slot, int guard);
   /// Enables an ALT output guard on this channel.
@@ -107,6 +131,8 @@ class ChannelCore {
 
  protected:
   [[noreturn, gnu::cold, gnu::noinline]] void misuse(const char* op, const char* what) const;
+  [[noreturn, gnu::cold, gnu::noinline]] void refuse_output_guard() const;
+  [[gnu::noinline]] void claim(EndHolder& e, ProcessState& p);
   /// Throws unless the reader `p` is at the link's other end from the writer.
   void check_reader_end(const ProcessState& p) {
     if (p.processor_ != reader_checked_) [[unlikely]] check_reader_end_slow(p);
@@ -119,12 +145,16 @@ class ChannelCore {
   void check_reader_end_slow(const ProcessState& p);
   int writer_direction_slow(const ProcessState& p);
   void acknowledge();
+  // A message that arrives on a poisoned channel is dropped and its write fails.
+  void drop_poisoned_arrival();
   Kernel& kernel_of(const ProcessState& p) const { return p.processor_->kernel(); }
 
   std::string name_;
   Link* link_;
   Waiter reader_;
   Waiter writer_;
+  EndHolder reader_end_{this, true};
+  EndHolder writer_end_{this, false};
   std::atomic<bool> poisoned_{false};
   bool slow_;  // poisoned_, on a link or across kernels: the rendezvous fast paths do not apply
   Kernel* writer_kernel_ = nullptr;  // both set only when the ends are on different kernels
@@ -159,7 +189,8 @@ template <class T>
 class Channel final : public ChannelCore {
  public:
   /// A channel within a processor, or between processors with no link model.
-  explicit Channel(std::string name = "channel") : Channel(std::move(name), nullptr) {}
+  /// Unnamed: named after the process creating it ("watcher.channel2", "channel7").
+  explicit Channel(std::string name = {}) : Channel(std::move(name), nullptr) {}
   /// A channel over `link` (nullptr: none). Its messages are encoded (csp/codec.hpp).
   Channel(std::string name, Link* link) : ChannelCore(std::move(name), link) {
     ack_.ch = this;
@@ -171,6 +202,7 @@ class Channel final : public ChannelCore {
 
   /// Reads without waiting if a writer is there; throws Poisoned or on misuse.
   [[gnu::always_inline]] bool try_read(std::optional<T>& dst) {
+    hold_reader(detail::current());
     if (!slow_) [[likely]] {  // fast paths: a plain channel
       ProcessState* w = writer_.proc;
       if (!w) {
@@ -208,6 +240,7 @@ class Channel final : public ChannelCore {
   }
   /// Writes without waiting if a reader is there; throws Poisoned or on misuse.
   [[gnu::always_inline]] bool try_write(T& v) {
+    hold_writer(detail::current());
     if (!slow_) [[likely]] {  // fast paths: a plain channel
       ProcessState* r = reader_.proc;
       if (!r) {
@@ -268,6 +301,7 @@ class Channel final : public ChannelCore {
  private:
   void send(ProcessState& p, const T& v);
   void on_arrival() override {
+    if (poisoned()) [[unlikely]] return drop_poisoned_arrival();
     arrived_ = true;
     if (!reader_.offered()) return;  // held until a reader comes
     Waiter r = std::exchange(reader_, {});
@@ -317,6 +351,8 @@ struct WriteAwaiter {
 void trace_link_send(Kernel& k, const Link& l, int dir, const std::string& channel,
                      std::size_t bytes, Time start, Time arrival, std::uint64_t flow);
 std::uint64_t next_flow_id(Kernel& k);
+/// Throws std::logic_error: a default-constructed channel end was used.
+[[noreturn, gnu::cold]] void unbound_end(const char* type);
 }  // namespace detail
 
 /// The reading end of a channel, given to the one process that reads it.
@@ -327,9 +363,12 @@ class In : public InPortBase {
   explicit In(Channel<T>* c) { core_ = c; }
   /// c ? x: waits for a writer and returns its value.
   [[nodiscard]] detail::ReadAwaiter<T> read() const { return {&channel(), std::nullopt}; }
-  void poison() const { core_->poison(); }
-  const std::string& name() const { return core_->name(); }
-  Channel<T>& channel() const { return *static_cast<Channel<T>*>(core_); }
+  void poison() const { channel().poison(); }
+  const std::string& name() const { return channel().name(); }
+  Channel<T>& channel() const {
+    if (!core_) [[unlikely]] detail::unbound_end("In");
+    return *static_cast<Channel<T>*>(core_);
+  }
 };
 
 /// The writing end of a channel, given to the one process that writes it.
@@ -340,9 +379,12 @@ class Out : public OutPortBase {
   explicit Out(Channel<T>* c) { core_ = c; }
   /// c ! v: waits until the reader has taken `v`.
   [[nodiscard]] detail::WriteAwaiter<T> write(T v) const { return {&channel(), std::move(v), false}; }
-  void poison() const { core_->poison(); }
-  const std::string& name() const { return core_->name(); }
-  Channel<T>& channel() const { return *static_cast<Channel<T>*>(core_); }
+  void poison() const { channel().poison(); }
+  const std::string& name() const { return channel().name(); }
+  Channel<T>& channel() const {
+    if (!core_) [[unlikely]] detail::unbound_end("Out");
+    return *static_cast<Channel<T>*>(core_);
+  }
 };
 
 template <class T>

@@ -19,7 +19,9 @@ std::string Kernel::blocked_report() const {
   std::vector<const ProcessState*> blocked;
   std::size_t joining = 0;
   for (const ProcessState* p = live_head_; p; p = p->live_next_) {
+    // The ends it was given, and the ends it has used (which may have come otherwise).
     for (const PortRef& port : p->ports_) (port.input ? readers : writers)[port.channel].push_back(p);
+    for (const EndHolder* e = p->held_; e; e = e->next) (e->input ? readers : writers)[e->channel].push_back(p);
     if (p->wait_ == WaitKind::join || p->wait_ == WaitKind::call) {
       ++joining;
     } else {
@@ -48,6 +50,7 @@ std::string Kernel::blocked_report() const {
       }
       case WaitKind::timer: return "waiting for a timer";
       case WaitKind::compute: return "computing";
+      case WaitKind::orphaned: return "waiting on a channel that was destroyed";
       case WaitKind::none: return "ready";
       default: return "waiting";
     }
@@ -76,40 +79,56 @@ std::string Kernel::blocked_report() const {
     return out;
   };
 
+  constexpr std::size_t kListed = 50;  // a report is read by a person: the rest is counted
   std::string r = fmt::format("deadlock at t={}: {} process{} blocked, none can run", format_time(now_),
                               blocked.size(), blocked.size() == 1 ? "" : "es");
-  for (const ProcessState* p : blocked) {
+  for (std::size_t i = 0; i < blocked.size() && i < kListed; ++i) {
+    const ProcessState* p = blocked[i];
     r += fmt::format("\n  process '{}' on processor '{}' ({} priority): {}", p->name(),
                      p->processor_->name(), priority_name(p->priority_), waits_on(*p));
   }
+  if (blocked.size() > kListed) r += fmt::format("\n  ... and {} more blocked", blocked.size() - kListed);
   if (joining) r += fmt::format("\n  ({} more waiting for their PAR branches or calls)", joining);
 
-  // A cycle: depth-first search over the waits-for graph.
-  std::unordered_map<const ProcessState*, int> colour;  // 0 new, 1 on stack, 2 done
-  std::vector<const ProcessState*> stack;
+  // A cycle: depth-first search over the waits-for graph, with an explicit stack (a
+  // ring of a million processes would overflow the thread's own).
+  std::unordered_map<const ProcessState*, int> colour;  // 0 new, 1 on the path, 2 done
+  struct Frame {
+    const ProcessState* p;
+    std::vector<const ProcessState*> next;
+    std::size_t i = 0;
+  };
+  std::vector<Frame> path;
   std::vector<const ProcessState*> cycle;
-  auto dfs = [&](auto&& self, const ProcessState* p) -> bool {
-    colour[p] = 1;
-    stack.push_back(p);
-    for (const ProcessState* q : partners(*p)) {
+  for (const ProcessState* root : blocked) {
+    if (colour[root] != 0) continue;
+    colour[root] = 1;
+    path.push_back({root, partners(*root)});
+    while (!path.empty() && cycle.empty()) {
+      Frame& f = path.back();
+      if (f.i == f.next.size()) {
+        colour[f.p] = 2;
+        path.pop_back();
+        continue;
+      }
+      const ProcessState* q = f.next[f.i++];
       const int c = colour[q];
       if (c == 1) {
-        auto it = std::find(stack.begin(), stack.end(), q);
-        cycle.assign(it, stack.end());
-        return true;
+        auto it = std::find_if(path.begin(), path.end(), [&](const Frame& x) { return x.p == q; });
+        for (; it != path.end(); ++it) cycle.push_back(it->p);
+      } else if (c == 0) {
+        colour[q] = 1;
+        path.push_back({q, partners(*q)});
       }
-      if (c == 0 && self(self, q)) return true;
     }
-    stack.pop_back();
-    colour[p] = 2;
-    return false;
-  };
-  for (const ProcessState* p : blocked) {
-    if (colour[p] == 0 && dfs(dfs, p)) break;
+    if (!cycle.empty()) break;
   }
   if (!cycle.empty()) {
     r += "\n  cycle: ";
-    for (const ProcessState* p : cycle) r += "'" + p->name() + "' -> ";
+    for (std::size_t i = 0; i < cycle.size() && i < kListed; ++i) r += "'" + cycle[i]->name() + "' -> ";
+    if (cycle.size() > kListed) {
+      r += fmt::format("... ({} processes in all) -> ", cycle.size());
+    }
     r += "'" + cycle.front()->name() + "'";
   }
   return r;

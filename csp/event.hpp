@@ -88,6 +88,8 @@ class EventQueue {
   std::size_t size() const { return tail_ - head_ + far_.size(); }
   /// Forgets every event without firing or touching it (the kernel is shutting down).
   void clear() {
+    for (std::size_t i = head_; i < tail_; ++i) near_[i].e->where_ = Event::kNotScheduled;
+    for (const Entry& x : far_) x.e->where_ = Event::kNotScheduled;
     head_ = tail_ = kNear;
     far_.clear();
   }

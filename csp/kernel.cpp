@@ -41,8 +41,8 @@ Kernel::~Kernel() {
 }
 
 Processor& Kernel::add_processor(std::string name, ProcessorKind kind) {
-  for (const auto& p : processors_) {
-    if (p->name() == name) throw std::invalid_argument("add_processor: processor '" + name + "' already exists");
+  if (processor_by_name_.contains(name)) {
+    throw std::invalid_argument("add_processor: processor '" + name + "' already exists");
   }
   if (kind.max_links < 0 || kind.mips <= 0 || kind.mflops <= 0 || kind.tick_high_ns < 1 ||
       kind.tick_low_ns < 1) {
@@ -52,16 +52,19 @@ Processor& Kernel::add_processor(std::string name, ProcessorKind kind) {
   processors_.push_back(std::unique_ptr<Processor>(
       new Processor(this, std::move(name), std::move(kind), processors_.size())));
   Processor& p = *processors_.back();
+  processor_by_name_.emplace(p.name(), &p);
   if (trace_) trace_->name_track(p.index(), p.name());
   return p;
 }
 
 Processor& Kernel::processor(std::string_view name) const {
+  if (auto it = processor_by_name_.find(name); it != processor_by_name_.end()) return *it->second;
+  constexpr std::size_t kListed = 20;  // a network of thousands needs no list of them all
   std::string known;
-  for (const auto& p : processors_) {
-    if (p->name() == name) return *p;
-    known += (known.empty() ? "" : ", ") + p->name();
+  for (std::size_t i = 0; i < processors_.size() && i < kListed; ++i) {
+    known += (i ? ", " : "") + processors_[i]->name();
   }
+  if (processors_.size() > kListed) known += fmt::format(" and {} more", processors_.size() - kListed);
   throw std::invalid_argument(fmt::format("unknown processor '{}'; known: {}", name,
                                           known.empty() ? "(none)" : known));
 }
@@ -206,6 +209,11 @@ void Kernel::drain_posts() {
 }
 
 Kernel::Stop Kernel::run_until(Time limit) {
+  running_.store(true, std::memory_order_relaxed);
+  struct Done {
+    std::atomic<bool>& running;
+    ~Done() { running.store(false, std::memory_order_relaxed); }
+  } done{running_};
   const bool wall = clock_ != &virtual_clock_;
   for (;;) {
     // On the wall clock time passes while processes run: keep the kernel's time fresh,

@@ -18,6 +18,7 @@
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <unordered_map>
 #include <vector>
 
 #include "csp/event.hpp"
@@ -241,6 +242,11 @@ class Kernel {
   /// Every live process that has had a timed wake-up, by name.
   std::vector<ProcessTiming> timing() const;
 
+  /// Whether run_until() is running now (on any thread).
+  bool running() const { return running_.load(std::memory_order_relaxed); }
+  /// Whether a failure has been recorded that the run has not yet reported.
+  bool failing() const { return stopping_; }
+
   std::size_t live_processes() const { return live_count_; }
   std::uint64_t resumes() const { return resumes_; }
   /// Every blocked process with what it waits on, and the wait cycle if there is one.
@@ -269,6 +275,11 @@ class Kernel {
   EventQueue events_;
   detail::ProcessQueue ready_[2];
   std::vector<std::unique_ptr<Processor>> processors_;
+  struct NameHash {
+    using is_transparent = void;
+    std::size_t operator()(std::string_view s) const { return std::hash<std::string_view>{}(s); }
+  };
+  std::unordered_map<std::string, Processor*, NameHash, std::equal_to<>> processor_by_name_;
   std::vector<Processor*> dirty_;
   std::vector<Processor*> settling_;  // settle()'s working copy of dirty_
   ProcessState* live_head_ = nullptr;
@@ -282,7 +293,8 @@ class Kernel {
   std::mutex post_mutex_;
   std::vector<std::function<void()>> posted_;
   std::atomic<bool> has_posts_{false};
-  std::atomic<bool> stop_requested_{false};  // set under post_mutex_; read without it as a hint
+  std::atomic<bool> stop_requested_{false};
+  std::atomic<bool> running_{false};  // set under post_mutex_; read without it as a hint
   std::vector<std::unique_ptr<Link>> links_;
 
 };
@@ -359,8 +371,8 @@ inline detail::ComputeAwaiter compute(Cost c) { return detail::ComputeAwaiter(c)
 inline detail::ComputeAwaiter compute(Time ns) { return detail::ComputeAwaiter(cost_ns(ns)); }
 
 /// The running process's own random stream, seeded from the kernel's seed and the
-/// process's name, so it does not depend on start order.
-std::mt19937_64& random();
+/// process's name, so it does not depend on start order. (Not `random`: that is POSIX's.)
+std::mt19937_64& rng();
 
 /// Rounds `t` up to the next multiple of `tick` (TIMER ? AFTER semantics).
 constexpr Time round_up(Time t, Time tick) {

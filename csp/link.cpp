@@ -26,8 +26,10 @@ void LinkParams::validate() const {
 Link::Link(Kernel&, Processor& a, int port_a, Processor& b, int port_b, const LinkParams& p,
            std::uint64_t seed)
     : end_{&a, &b}, port_{port_a, port_b}, params_(p), ack_ns_(round_ns(p.ack_bits * 1e9 / p.bitrate_bps)) {
-  dir_[0].rng.seed(seed);
-  dir_[1].rng.seed(seed ^ 0x5bd1e995u);
+  if (p.jitter_ns > 0) {
+    dir_[0].rng = std::make_unique<std::mt19937_64>(seed);
+    dir_[1].rng = std::make_unique<std::mt19937_64>(seed ^ 0x5bd1e995u);
+  }
 }
 
 std::string Link::label() const {

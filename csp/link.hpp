@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <memory>
 #include <random>
 #include <string>
 
@@ -76,7 +77,7 @@ class Link {
     d.busy_ns += duration;
     if (start) *start = s;
     Time arrival = d.free_at + params_.latency_ns;
-    if (params_.jitter_ns > 0) arrival += static_cast<Time>(d.rng() % static_cast<std::uint64_t>(params_.jitter_ns + 1));
+    if (d.rng) arrival += static_cast<Time>((*d.rng)() % static_cast<std::uint64_t>(params_.jitter_ns + 1));
     arrival = std::max(arrival, d.last_arrival);  // a serial line delivers in order
     d.last_arrival = arrival;
     return arrival;
@@ -88,7 +89,7 @@ class Link {
     std::uint64_t messages = 0;
     std::uint64_t bytes = 0;
     Time busy_ns = 0;
-    std::mt19937_64 rng;
+    std::unique_ptr<std::mt19937_64> rng;  // only with jitter: 2.5 KB, slow to seed
   };
   Processor* end_[2];
   int port_[2];

@@ -1,7 +1,10 @@
 // csp/process.cpp: processes: how they finish, their names and frames, PAR, SEQ calls, timers, compute, random streams.
 #include "csp/kernel.hpp"
 
+#include <cxxabi.h>
 #include <fmt/format.h>
+
+#include <typeinfo>
 
 #include <algorithm>
 #include <cstdio>
@@ -21,9 +24,20 @@ void broken_invariant(const char* file, int line, const char* what) {
   std::abort();
 }
 
+bool current_exception_is_poisoned() noexcept {
+  const std::type_info* t = abi::__cxa_current_exception_type();
+  return t != nullptr && *t == typeid(Poisoned);
+}
+
 void on_finished(ProcessState* p) noexcept {
   Kernel& k = p->processor_->kernel();
-  if (p->error_) {
+  if (p->error_ && p->poisoned_exit_ && !(p->join_ && p->join_->poisoned.empty())) {
+    // The common end of a poisoned process, known without rethrowing: a throw costs
+    // microseconds, and a network shut down by poison ends every process this way.
+    // (The first poisoned branch of a PAR takes the path below, for the channel's name.)
+    for (const PortRef& port : p->ports_) port.channel->poison();
+    if (!p->caller_) p->error_ = nullptr;
+  } else if (p->error_) {
     try {
       std::rethrow_exception(p->error_);
     } catch (const Poisoned& e) {
@@ -55,6 +69,14 @@ void on_finished(ProcessState* p) noexcept {
 }
 
 }  // namespace detail
+
+ProcessState::~ProcessState() {
+  for (EndHolder* e = held_; e;) {
+    EndHolder* next = e->next;
+    e->channel->let_go(*e);
+    e = next;
+  }
+}
 
 void ProcessState::count_wakeup(std::int64_t late_ns) {
   ++timed_wakeups_;
@@ -220,7 +242,7 @@ void ComputeAwaiter::fire(Kernel& k) {
 
 }  // namespace detail
 
-std::mt19937_64& random() {
+std::mt19937_64& rng() {
   ProcessState& p = detail::current();
   if (!p.rng_) {
     const std::uint64_t seed = splitmix64(p.processor_->kernel().seed() ^ fnv1a(p.name()));

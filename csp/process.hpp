@@ -44,7 +44,7 @@ class Poisoned : public std::runtime_error {
 };
 
 /// What a blocked process waits on, for the deadlock report.
-enum class WaitKind : std::uint8_t { none, read, write, alt, timer, compute, join, call };
+enum class WaitKind : std::uint8_t { none, read, write, alt, timer, compute, join, call, orphaned };
 
 /// A channel end a process holds, recorded when the process is created.
 struct PortRef {
@@ -52,9 +52,22 @@ struct PortRef {
   bool input;
 };
 
+struct ProcessState;
 namespace detail {
 struct Join;
 }
+
+/// One end of a channel and the process that holds it: the first process to use the
+/// end, until that process ends or hands the end down to a PAR branch or a SEQ call
+/// it waits for. A second process using the end while its holder lives is misuse.
+/// Invariant: `proc` is set exactly when this end is on proc's list of held ends.
+struct EndHolder {
+  ChannelCore* channel = nullptr;
+  bool input = false;
+  ProcessState* proc = nullptr;
+  EndHolder* next = nullptr;  // proc's list of held ends (ProcessState::held_)
+  EndHolder* prev = nullptr;
+};
 
 /// The kernel's record of one process; the base of every Process promise.
 struct ProcessState {
@@ -70,13 +83,16 @@ struct ProcessState {
   mutable std::string name_;            // empty until given or first needed; see name()
   std::uint32_t branch_ = 0;            // index among its PAR's branches
   std::vector<PortRef> ports_;
+  EndHolder* held_ = nullptr;           // the channel ends this process holds (EndHolder)
+  std::uint32_t channels_made_ = 0;     // for the default names of the channels it creates
   std::exception_ptr error_;
-  std::unique_ptr<std::mt19937_64> rng_;  // created on first use; see csp::random()
+  std::unique_ptr<std::mt19937_64> rng_;  // created on first use; see csp::rng()
   std::uint32_t alt_rotation_ = 0;      // where the next fair ALT starts
   Priority priority_ = Priority::low;
   bool priority_set_ = false;           // set by Process::at(); else inherited
   WaitKind wait_ = WaitKind::none;
   bool poisoned_wake_ = false;          // woken by poison rather than by a partner
+  bool poisoned_exit_ = false;          // error_ is a csp::Poisoned (known without a rethrow)
   // Timed wake-ups (sleep_until, ALT timer guards): how many, how many were served
   // later than kLateWakeup after their time, and the worst lateness (Kernel::timing()).
   std::uint64_t timed_wakeups_ = 0;
@@ -88,6 +104,12 @@ struct ProcessState {
   /// parent's name and its index ("main.2"); for a sequential call, its caller's.
   /// Worked out on first use, so that unnamed processes cost no formatting.
   const std::string& name() const;
+
+  ProcessState() = default;
+  ProcessState(const ProcessState&) = delete;
+  ProcessState& operator=(const ProcessState&) = delete;
+  /// Lets go of every channel end it holds, and of any wait it is registered for.
+  ~ProcessState();
 
   /// Memory for coroutine frames comes from per-thread free lists (kernel.cpp).
   static void* operator new(std::size_t n);
@@ -103,6 +125,8 @@ inline thread_local ProcessState* t_current = nullptr;
 inline void make_ready(ProcessState* p);
 /// Called once when a process's coroutine body has finished (or thrown).
 void on_finished(ProcessState* p) noexcept;
+/// Whether the exception being handled is exactly a csp::Poisoned (no rethrow needed).
+bool current_exception_is_poisoned() noexcept;
 /// Starts `child` as a sequential call of the running process.
 void start_call(ProcessState* child);
 
@@ -152,7 +176,10 @@ class [[nodiscard]] Process {
       return Final{};
     }
     void return_void() noexcept {}
-    void unhandled_exception() noexcept { error_ = std::current_exception(); }
+    void unhandled_exception() noexcept {
+      error_ = std::current_exception();
+      poisoned_exit_ = detail::current_exception_is_poisoned();
+    }
 
    private:
     template <class A>

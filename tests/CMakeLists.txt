@@ -16,7 +16,8 @@ add_executable(csp_tests
   csp/codec_test.cpp
   csp/spawn_test.cpp
   csp/realtime_test.cpp
-  csp/threads_test.cpp)
+  csp/threads_test.cpp
+  csp/misuse_test.cpp)
 target_link_libraries(csp_tests PRIVATE csp doctest::doctest)
 doctest_discover_tests(csp_tests TEST_PREFIX "csp/")
 

@@ -87,7 +87,7 @@ TEST_CASE("two writers on one channel is an error naming the channel") {
   } catch (const csp::ProcessFailed& e) {
     CHECK(std::string(e.what()) ==
           "process 'second' on processor 'P' failed at t=0.000000000 s: write on channel 'shared': "
-          "another process is already writing it (channels are one-to-one)");
+          "processes 'first' and 'second' both write it (channels are one-to-one)");
     CHECK(e.process() == "second");
     CHECK(e.processor() == "P");
   }
@@ -100,7 +100,7 @@ TEST_CASE("two readers on one channel is an error naming the channel") {
   n.k.spawn(n.p, reader(), "first");
   n.k.spawn(n.q, reader(), "second");
   CHECK_THROWS_WITH_AS(n.k.run(),
-                       doctest::Contains("read on channel 'shared': another process is already reading it"),
+                       doctest::Contains("read on channel 'shared': processes 'first' and 'second' both read it"),
                        csp::ProcessFailed);
 }
 

@@ -1,6 +1,11 @@
 #include "csp/kernel.hpp"
 
 #include <doctest/doctest.h>
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <memory>
+#include <vector>
 
 #include "net.hpp"
 
@@ -58,4 +63,33 @@ TEST_CASE("an ALT with no enabled guard is reported as STOP") {
   CHECK(deadlock_report(n.k) ==
         "deadlock at t=0.000000000 s: 1 process blocked, none can run\n"
         "  process 'stopper' on processor 'P' (low priority): ALT with no enabled guard (STOP)");
+}
+
+TEST_CASE("a deadlock of many processes lists the first 50 and counts the rest, and its cycle is capped") {
+  constexpr int kN = 200'000;  // deep enough to overflow a recursive search's stack
+  test::Net n;
+  std::vector<std::unique_ptr<csp::Channel<int>>> ch;
+  for (int i = 0; i < kN; ++i) ch.push_back(std::make_unique<csp::Channel<int>>(fmt::format("c{}", i)));
+  for (int i = 0; i < kN; ++i) {
+    n.k.spawn(n.p, read_then_write(ch[static_cast<std::size_t>(i)]->in(), ch[static_cast<std::size_t>((i + 1) % kN)]->out()),
+              fmt::format("p{}", i));
+  }
+  const std::string r = deadlock_report(n.k);
+  const auto lines = std::count(r.begin(), r.end(), '\n');
+  CHECK(lines == 52);  // the header is line 0; 50 processes, the count, the cycle
+  CHECK(r.find("\n  process 'p49' on processor 'P' (low priority): reading channel 'c49'\n  ... and 199950 more blocked\n") !=
+        std::string::npos);
+  CHECK(r.find("\n  cycle: 'p0' -> 'p199999' -> 'p199998' -> ") != std::string::npos);
+  CHECK(r.ends_with("... (200000 processes in all) -> 'p0'"));
+}
+
+TEST_CASE("an unknown processor is named with a capped list of the known ones") {
+  csp::Kernel k;
+  for (int i = 0; i < 30; ++i) k.add_processor(fmt::format("n{}", i));
+  CHECK(&k.processor("n29") == k.processors().back().get());
+  CHECK_THROWS_WITH_AS(k.processor("x"),
+                       "unknown processor 'x'; known: n0, n1, n2, n3, n4, n5, n6, n7, n8, n9, n10, n11, n12, n13, "
+                       "n14, n15, n16, n17, n18, n19 and 10 more",
+                       std::invalid_argument);
+  CHECK_THROWS_WITH_AS(k.add_processor("n3"), "add_processor: processor 'n3' already exists", std::invalid_argument);
 }

@@ -2,6 +2,7 @@
 
 #include <doctest/doctest.h>
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -114,4 +115,45 @@ TEST_CASE("a PAR whose branch was poisoned rethrows once every branch has finish
   n.k.run();
   CHECK(caught == "a");
   CHECK(at == 500);
+}
+
+TEST_CASE("poison over a link fails only a write not yet taken: every delivered write completes") {
+  {
+    csp::Kernel k{1};
+    csp::Processor& a = k.add_processor("A", test::fine_t800());
+    csp::Processor& b = k.add_processor("B", test::fine_t800());
+    csp::LinkParams lp;
+    lp.latency_ns = 10'000;  // the acknowledgement is still on its way when the reader poisons
+    csp::Link& link = k.connect(a, 0, b, 0, lp);
+    csp::Channel<int> c("wire", &link);
+    int sent = 0;
+    std::vector<int> got;
+    k.spawn(a, source(c.out(), &sent), "source");
+    k.spawn(b, sink(c.in(), 5, &got), "sink");
+    k.run();
+    CHECK(got == std::vector<int>{0, 1, 2, 3, 4});
+    CHECK(sent == 5);  // the fifth write was taken before the poison: it completed
+  }
+}
+
+TEST_CASE("a ring of 100,000 processes shuts down by poison, every process ending") {
+  constexpr int kN = 100'000;  // BM_PoisonShutdownMillion times a million
+  test::Net n;
+  std::vector<std::unique_ptr<csp::Channel<int>>> ch;
+  ch.reserve(kN + 1);
+  for (int i = 0; i <= kN; ++i) ch.push_back(std::make_unique<csp::Channel<int>>());
+  auto relay1 = [](In<int> in, Out<int> out) -> Process {
+    for (;;) co_await out.write(co_await in.read());
+  };
+  for (int i = 0; i < kN; ++i) n.k.spawn(n.p, relay1(ch[i]->in(), ch[i + 1]->out()));
+  int token = 0;
+  auto poisoner = [&](Out<int> first, In<int> last) -> Process {
+    co_await first.write(1);
+    token = co_await last.read();  // round the ring once
+    first.poison();                // each relay, woken, poisons the next
+  };
+  n.k.spawn(n.q, poisoner(ch[0]->out(), ch[kN]->in()), "poisoner");
+  n.k.run();
+  CHECK(token == 1);
+  CHECK(n.k.live_processes() == 0);
 }

@@ -118,10 +118,13 @@ TEST_CASE("on the wall clock poison crosses threads and ends both sides") {
   csp::Channel<int> c("A->B");
   c.set_kernels(&n.a, &n.b);
   bool writer_poisoned = false;
-  int read = 0;
+  int read = 0, written = 0;
   auto proc8 = [&]() -> Process {
     try {
-      for (;;) co_await c.out().write(1);
+      for (;;) {
+        co_await c.out().write(1);
+        ++written;
+      }
     } catch (const csp::Poisoned&) {
       writer_poisoned = true;
     }
@@ -136,6 +139,7 @@ TEST_CASE("on the wall clock poison crosses threads and ends both sides") {
   threads.start(csp::from_seconds(20));
   threads.join();
   CHECK(read == 10);
+  CHECK(written == 10);  // each value read was a completed write; only the next one failed
   CHECK(writer_poisoned);
   CHECK(n.a.live_processes() == 0);
 }

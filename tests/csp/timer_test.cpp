@@ -63,7 +63,7 @@ TEST_CASE("each process has its own random stream, fixed by the seed and its nam
     csp::Processor& p = k.add_processor("P", csp::ProcessorKind::host());
     std::vector<std::uint64_t> a, b;
     auto proc = [](std::vector<std::uint64_t>* out) -> Process {
-      for (int i = 0; i < 3; ++i) out->push_back(csp::random()());
+      for (int i = 0; i < 3; ++i) out->push_back(csp::rng()());
       co_return;
     };
     if (reversed) {

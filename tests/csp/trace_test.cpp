@@ -26,7 +26,7 @@ std::uint64_t run_network(std::uint64_t seed, const std::string& path = "") {
   auto c = std::make_unique<csp::Channel<double>>("samples", &link);
   auto producer = [](csp::Out<double> out) -> Process {
     for (int i = 0; i < 200; ++i) {
-      co_await csp::compute(csp::flops(static_cast<double>(csp::random()() % 50)));
+      co_await csp::compute(csp::flops(static_cast<double>(csp::rng()() % 50)));
       co_await out.write(static_cast<double>(i));
     }
     out.poison();
@@ -34,7 +34,7 @@ std::uint64_t run_network(std::uint64_t seed, const std::string& path = "") {
   auto consumer = [](csp::In<double> in) -> Process {
     for (;;) {
       co_await csp::pri_alt(csp::on(in), csp::after(co_await csp::now() + 20'000));
-      co_await csp::compute(csp::ops(static_cast<double>(csp::random()() % 100)));
+      co_await csp::compute(csp::ops(static_cast<double>(csp::rng()() % 100)));
     }
   };
   k.spawn(a, producer(c->out()), "producer");

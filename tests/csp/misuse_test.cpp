@@ -1,0 +1,232 @@
+// Misuse of channels and what the runtime says about it: shared ends, output guards
+// where they cannot be honoured, channels destroyed under a waiting process, unbound
+// ends, and the names of unnamed channels. Each message is asserted exactly.
+#include "csp/channel.hpp"
+
+#include <doctest/doctest.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "csp/csp.hpp"
+#include "net.hpp"
+
+using csp::In;
+using csp::Out;
+using csp::Process;
+using csp::Time;
+
+namespace {
+std::string failure_of(csp::Kernel& k) {
+  try {
+    k.run();
+  } catch (const csp::ProcessFailed& e) {
+    return e.what();
+  } catch (const csp::Deadlock& d) {
+    return std::string("deadlock: ") + d.what();
+  }
+  return "no failure";
+}
+
+Process write_once_then_linger(Out<int> out) {
+  co_await out.write(1);
+  co_await test::pause_for(1'000'000);  // alive, still holding the end
+}
+Process write_at(Out<int> out, Time at) {
+  co_await csp::sleep_until(at);
+  co_await out.write(2);
+}
+Process read_n(In<int> in, int n) {
+  for (int i = 0; i < n; ++i) (void)co_await in.read();
+}
+}  // namespace
+
+// ---- output guards that cannot be honoured (item 1) --------------------------------
+
+TEST_CASE("an output guard on a link channel is refused even when the reader is already waiting") {
+  csp::Kernel k{1};
+  csp::Processor& a = k.add_processor("A", test::fine_t800());
+  csp::Processor& b = k.add_processor("B", test::fine_t800());
+  csp::Link& link = k.connect(a, 0, b, 1, {});
+  csp::Channel<int> c("over", &link);
+  auto writer = [&]() -> Process {
+    co_await test::pause_for(1'000);  // the reader is waiting by now
+    co_await csp::pri_alt(csp::send(c.out(), 5));
+  };
+  k.spawn(b, read_n(c.in(), 1), "reader");
+  k.spawn(a, writer(), "writer");
+  CHECK(failure_of(k) ==
+        "process 'writer' on processor 'A' failed at t=0.000001000 s: ALT output on channel 'over': "
+        "output guards need a channel within a processor, and this one runs over link A:0-B:1");
+  CHECK(link.messages(0) == 0);
+}
+
+TEST_CASE("on the wall clock an output guard between kernels is refused even when the reader waits") {
+  csp::Kernel a, b;
+  csp::Processor& pa = a.add_processor("A");
+  b.add_processor("B");
+  csp::Channel<int> c("A->B");
+  c.set_kernels(&a, &b);
+  std::string what;
+  auto writer = [&]() -> Process {
+    try {
+      co_await csp::pri_alt(csp::send(c.out(), 1));
+    } catch (const std::logic_error& e) {
+      what = e.what();
+    }
+  };
+  a.spawn(pa, writer());
+  a.run();
+  CHECK(what ==
+        "ALT output on channel 'A->B': output guards need a channel within a processor, "
+        "and this one joins processors run by different threads");
+}
+
+// ---- shared ends (item 4) ----------------------------------------------------------
+
+TEST_CASE("a second writer is caught at its first write, naming both, though the first is not waiting") {
+  test::Net n;
+  csp::Channel<int> c("shared");
+  n.k.spawn(n.q, read_n(c.in(), 2), "reader");
+  n.k.spawn(n.p, write_once_then_linger(c.out()), "first");
+  n.k.spawn(n.p, write_at(c.out(), 500), "second");
+  CHECK(failure_of(n.k) ==
+        "process 'second' on processor 'P' failed at t=0.000000500 s: write on channel 'shared': "
+        "processes 'first' and 'second' both write it (channels are one-to-one)");
+}
+
+TEST_CASE("a second reader is caught in an ALT too, naming both") {
+  test::Net n;
+  csp::Channel<int> c("shared");
+  auto alt_reader = [&]() -> Process {
+    co_await test::pause_for(100);
+    co_await csp::pri_alt(csp::on(c.in()), csp::after(1'000'000));
+  };
+  n.k.spawn(n.p, read_n(c.in(), 1), "first");
+  n.k.spawn(n.q, alt_reader(), "second");
+  CHECK(failure_of(n.k) ==
+        "process 'second' on processor 'Q' failed at t=0.000000100 s: read on channel 'shared': "
+        "processes 'first' and 'second' both read it (channels are one-to-one)");
+}
+
+TEST_CASE("an end passes to a PAR branch or a SEQ call and back, and to a process after its holder ends") {
+  test::Net n;
+  csp::Channel<int> c("c");
+  std::vector<int> got;
+  auto sub = [&](Out<int> out, int v) -> Process { co_await out.write(v); };
+  auto parent = [&]() -> Process {
+    co_await c.out().write(1);
+    co_await sub(c.out(), 2);                 // SEQ call
+    co_await csp::par(sub(c.out(), 3));       // a PAR branch
+    co_await c.out().write(4);                // back to the parent
+  };
+  auto reader = [&]() -> Process {
+    for (int i = 0; i < 5; ++i) got.push_back(co_await c.in().read());
+  };
+  n.k.spawn(n.p, parent(), "parent");
+  n.k.spawn(n.q, reader(), "reader");
+  n.k.spawn(n.p, write_at(c.out(), 1'000), "later");  // the parent has ended by then
+  n.k.run();
+  CHECK(got == std::vector<int>{1, 2, 3, 4, 2});
+}
+
+TEST_CASE("one ALT may name a channel in two guards: the first enabled guard takes it") {
+  for (const bool writer_first : {true, false}) {
+    CAPTURE(writer_first);
+    test::Net n;
+    csp::Channel<int> c("twice");
+    std::size_t chosen = 99;
+    int value = 0;
+    auto alt_proc = [&]() -> Process {
+      if (writer_first) co_await test::pause_for(10);
+      chosen = co_await csp::pri_alt(csp::on(c.in(), [&](int v) { value = v; }).when(false),
+                                     csp::on(c.in(), [&](int v) { value = v + 100; }),
+                                     csp::on(c.in(), [&](int v) { value = v + 200; }));
+    };
+    auto writer = [&]() -> Process {
+      if (!writer_first) co_await test::pause_for(10);
+      co_await c.out().write(7);
+    };
+    n.k.spawn(n.p, alt_proc(), "alt");
+    n.k.spawn(n.q, writer(), "writer");
+    n.k.run();
+    CHECK(chosen == 1);
+    CHECK(value == 107);
+  }
+}
+
+TEST_CASE("one ALT that both reads and writes a channel is refused, saying so") {
+  test::Net n;
+  csp::Channel<int> c("loop");
+  auto proc = [&]() -> Process {
+    co_await csp::pri_alt(csp::on(c.in()), csp::send(c.out(), 1));
+  };
+  n.k.spawn(n.p, proc(), "both");
+  CHECK(failure_of(n.k) ==
+        "process 'both' on processor 'P' failed at t=0.000000000 s: ALT output on channel 'loop': "
+        "the same ALT also reads it (channels are one-to-one)");
+}
+
+// ---- channels that die under a waiting process; unbound ends (item 3) ---------------
+
+TEST_CASE("a channel destroyed while a process waits on it fails the run, naming both") {
+  test::Net n;
+  auto c = std::make_unique<csp::Channel<int>>("doomed");
+  n.k.spawn(n.p, read_n(c->in(), 1), "waiter");
+  n.k.spawn(n.q, [](Time t) -> Process { co_await csp::sleep_until(t); }(100), "ticker");
+  n.k.run_until(10);
+  c.reset();
+  CHECK(failure_of(n.k) == "channel 'doomed' destroyed while process 'waiter' on processor 'P' was reading it");
+  // The waiter can never be woken; the report says why rather than reading freed memory.
+  CHECK_THROWS_WITH_AS(n.k.run(),
+                       "deadlock at t=0.000000100 s: 1 process blocked, none can run\n"
+                       "  process 'waiter' on processor 'P' (low priority): waiting on a channel that was destroyed",
+                       csp::Deadlock);
+}
+
+TEST_CASE("a link channel destroyed with its message in flight fails the run and cancels the message") {
+  csp::Kernel k{1};
+  csp::Processor& a = k.add_processor("A", test::fine_t800());
+  csp::Processor& b = k.add_processor("B", test::fine_t800());
+  csp::Link& link = k.connect(a, 0, b, 0, {});
+  auto c = std::make_unique<csp::Channel<int>>("wire", &link);
+  auto writer = [](Out<int> out) -> Process { co_await out.write(3); };
+  k.spawn(a, writer(c->out()), "sender");
+  k.run_until(1);  // the message is on the line
+  c.reset();
+  CHECK(failure_of(k) == "channel 'wire' destroyed while process 'sender' on processor 'A' was writing it");
+}
+
+TEST_CASE("a default-constructed channel end used for I/O fails with a message") {
+  test::Net n;
+  auto reader = []() -> Process { (void)co_await In<int>{}.read(); };
+  auto writer = []() -> Process { co_await Out<int>{}.write(1); };
+  n.k.spawn(n.p, reader(), "r");
+  CHECK(failure_of(n.k) ==
+        "process 'r' on processor 'P' failed at t=0.000000000 s: channel end used but never bound: "
+        "a default-constructed csp::In<T>");
+  test::Net m;
+  m.k.spawn(m.p, writer(), "w");
+  CHECK(failure_of(m.k) ==
+        "process 'w' on processor 'P' failed at t=0.000000000 s: channel end used but never bound: "
+        "a default-constructed csp::Out<T>");
+}
+
+// ---- names (item 6) ----------------------------------------------------------------
+
+TEST_CASE("unnamed channels get unique names: their creating process and a count") {
+  test::Net n;
+  std::vector<std::string> names;
+  auto maker = [&]() -> Process {
+    csp::Channel<int> a, b;
+    names = {a.name(), b.name()};
+    co_return;
+  };
+  n.k.spawn(n.p, maker(), "maker");
+  n.k.run();
+  CHECK(names == std::vector<std::string>{"maker.channel0", "maker.channel1"});
+  csp::Channel<int> outside1, outside2;
+  CHECK(outside1.name() != outside2.name());
+  CHECK(outside1.name().rfind("channel", 0) == 0);
+}
