@@ -5,6 +5,7 @@
 //
 // Figures and the machine they were measured on: docs/benchmarks.md.
 #include <benchmark/benchmark.h>
+#include <fmt/format.h>
 #include <sys/prctl.h>
 #include <sys/resource.h>
 
@@ -160,6 +161,67 @@ void BM_SpawnMillion(benchmark::State& state) {
   state.counters["peak_rss_MiB"] = static_cast<double>(ru.ru_maxrss) / 1024.0;
 }
 BENCHMARK(BM_SpawnMillion)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+Process relay(csp::In<int> in, csp::Out<int> out) {
+  for (;;) co_await out.write(co_await in.read());
+}
+Process poisoner(csp::Out<int> first, csp::In<int> last) {
+  co_await first.write(1);
+  (void)co_await last.read();  // the token has been round the ring once
+  first.poison();
+}
+
+// A ring of a million relays, each blocked reading, shut down by poison: the time from
+// the poison to the kernel's return, per process. Setting up the ring is not timed.
+void BM_PoisonShutdownMillion(benchmark::State& state) {
+  constexpr int kN = 1'000'000;
+  double wall_ns = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    csp::Kernel k;
+    csp::Processor& p = k.add_processor("P", csp::ProcessorKind::t800());
+    std::vector<std::unique_ptr<csp::Channel<int>>> ch;
+    ch.reserve(kN + 1);
+    for (int i = 0; i <= kN; ++i) ch.push_back(std::make_unique<csp::Channel<int>>());
+    for (int i = 0; i < kN; ++i) k.spawn(p, relay(ch[i]->in(), ch[i + 1]->out()));
+    k.spawn(p, poisoner(ch[0]->out(), ch[kN]->in()));
+    const auto started = Clock::now();
+    state.ResumeTiming();
+    k.run();
+    wall_ns += elapsed_ns(started);
+    if (k.live_processes() != 0) state.SkipWithError("processes left alive");
+  }
+  state.counters["ns_per_process"] = wall_ns / static_cast<double>(state.iterations()) / kN;
+}
+BENCHMARK(BM_PoisonShutdownMillion)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+// 100,000 T800s in a chain, a link and a channel between each pair and a relay on each:
+// built, then run until a token has crossed every link. Start-up used to be quadratic in
+// processors (each add_processor scanned them all; each lookup listed them all).
+void BM_StartHundredThousandProcessors(benchmark::State& state) {
+  constexpr int kN = 100'000;
+  for (auto _ : state) {
+    csp::Kernel k;
+    std::vector<csp::Processor*> p;
+    p.reserve(kN);
+    for (int i = 0; i < kN; ++i) p.push_back(&k.add_processor(fmt::format("n{}", i)));
+    std::vector<std::unique_ptr<csp::Channel<int>>> ch;
+    ch.reserve(kN);
+    for (int i = 0; i + 1 < kN; ++i) {
+      csp::Link& l = k.connect(k.processor(fmt::format("n{}", i)), 0, k.processor(fmt::format("n{}", i + 1)), 1, {});
+      ch.push_back(std::make_unique<csp::Channel<int>>(fmt::format("c{}", i), &l));
+    }
+    auto first = [](csp::Out<int> out) -> Process { co_await out.write(1); };
+    auto pass = [](csp::In<int> in, csp::Out<int> out) -> Process { co_await out.write(co_await in.read()); };
+    auto last = [](csp::In<int> in) -> Process { (void)co_await in.read(); };
+    k.spawn(*p[0], first(ch[0]->out()));
+    for (int i = 1; i + 1 < kN; ++i) k.spawn(*p[i], pass(ch[i - 1]->in(), ch[i]->out()));
+    k.spawn(*p[kN - 1], last(ch[kN - 2]->in()));
+    k.run();
+    if (k.live_processes() != 0) state.SkipWithError("processes left alive");
+  }
+}
+BENCHMARK(BM_StartHundredThousandProcessors)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 Process link_writer(csp::Out<std::uint64_t> out, std::uint64_t n) {
   for (std::uint64_t i = 0; i < n; ++i) co_await out.write(i);
