@@ -3,6 +3,8 @@
 
 #include <fmt/format.h>
 
+#include <vector>
+
 namespace topology {
 
 namespace {
@@ -79,33 +81,45 @@ std::string one_line(std::string_view s) { return escape(s, std::string_view::np
 
 std::optional<TextProblem> text_problem(std::string_view s) {
   // One pass over the text, knowing only what TOML needs here: where comments and the
-  // four kinds of string begin and end. Anything else the parser reports itself.
+  // four kinds of string begin and end. A quote begins a string only where TOML lets
+  // one begin, at the start of a key or a value: anywhere else (after a value, "1'x'")
+  // the parser refuses it, but its look-ahead reads past it first, so what follows is
+  // not string content. Anything else wrong the parser reports itself.
   enum class In { toml, comment, basic, literal, multi_basic, multi_literal } in = In::toml;
+  bool expect = true;      // a key or a value may begin here
+  bool key = true;         // ...and it is a key, which a '.' continues
+  std::vector<char> open;  // brackets open outside strings: '[' an array, '{' an inline table, 'h' a header
+  auto line_starts = [&] { expect = true, key = open.empty() || open.back() == '{'; };
   std::size_t line = 1, col = 0;
   std::size_t i = 0;
   if (s.substr(0, 3) == "\xef\xbb\xbf") i = 3;  // a byte-order mark, which toml++ skips
-  auto at = [&](std::string what) { return TextProblem{static_cast<int>(line), static_cast<int>(col), std::move(what)}; };
+  auto at = [&](std::size_t l, std::size_t k, std::string what) {
+    return TextProblem{static_cast<int>(l), static_cast<int>(k), std::move(what)};
+  };
+  auto bad_byte = [](unsigned char b) { return fmt::format("invalid UTF-8 (byte 0x{:02x}); a topology file is UTF-8 text", b); };
   for (; i < s.size();) {
     const Decoded d = decode(s, i);
     ++col;
-    if (d.len == 0) {
-      return at(fmt::format("invalid UTF-8 (byte 0x{:02x}); a topology file is UTF-8 text",
-                            static_cast<unsigned char>(s[i])));
-    }
+    if (d.len == 0) return at(line, col, bad_byte(static_cast<unsigned char>(s[i])));
     if (d.len > 1 && in == In::toml) {
       std::string c;
       append_shown(c, s, i, d);
-      return at(fmt::format("unexpected character '{}' (U+{:04X}) outside a string or comment, where TOML allows only ASCII",
+      return at(line, col,
+                fmt::format("unexpected character '{}' (U+{:04X}) outside a string or comment, where TOML allows only ASCII",
                             c, static_cast<unsigned>(d.cp)));
     }
     const char c = s[i];
     const std::string_view rest = s.substr(i);
     std::size_t step = d.len;
+    const In was = in;
     switch (in) {
-      case In::toml:
+      case In::toml: {
+        const char top = open.empty() ? '\0' : open.back();
         if (c == '#') {
           in = In::comment;
-        } else if (rest.substr(0, 3) == "\"\"\"") {
+        } else if ((c == '"' || c == '\'') && !expect) {
+          // A stray quote: ordinary text here.
+        } else if (rest.substr(0, 3) == R"(""")") {
           in = In::multi_basic, step = 3;
         } else if (rest.substr(0, 3) == "'''") {
           in = In::multi_literal, step = 3;
@@ -113,15 +127,33 @@ std::optional<TextProblem> text_problem(std::string_view s) {
           in = In::basic;
         } else if (c == '\'') {
           in = In::literal;
+        } else if (c == ' ' || c == '\t' || c == '\r') {
+          // whitespace changes nothing
+        } else if (c == '\n') {
+          line_starts();
+        } else if (c == '=' && key && !expect) {
+          expect = true, key = false;
+        } else if (c == '.' && key && !expect) {
+          expect = true;
+        } else if (c == '[' && expect) {
+          open.push_back(key && (open.empty() || top == 'h') ? 'h' : '[');
+          key = open.back() == 'h';
+        } else if (c == '{' && expect && !key) {
+          open.push_back('{'), key = true;
+        } else if (c == ',' && (top == '[' || top == '{') && !expect) {
+          expect = true, key = top == '{';
+        } else if ((c == ']' || c == '}') && !open.empty()) {
+          open.pop_back(), expect = false, key = !open.empty() && open.back() == 'h';
+        } else {
+          expect = false;
         }
         break;
+      }
       case In::comment:
-        if (c == '\n') in = In::toml;
+        if (c == '\n') in = In::toml, line_starts();
         break;
       case In::basic:
-        if (c == '\\' && i + 1 < s.size() && s[i + 1] == '"') {
-          step = 2;
-        } else if (c == '\\' && i + 1 < s.size() && s[i + 1] == '\\') {
+        if (c == '\\' && i + 1 < s.size() && (s[i + 1] == '"' || s[i + 1] == '\\')) {
           step = 2;
         } else if (c == '"' || c == '\n') {  // an unterminated string is the parser's to report
           in = In::toml;
@@ -135,6 +167,27 @@ std::optional<TextProblem> text_problem(std::string_view s) {
         const char q = in == In::multi_basic ? '"' : '\'';
         if (in == In::multi_basic && c == '\\' && i + 1 < s.size() && (s[i + 1] == '"' || s[i + 1] == '\\')) {
           step = 2;
+        } else if (in == In::multi_basic && c == '\\') {
+          // A line-ending backslash trims the whitespace after it; toml++ 3.3 reaches an
+          // unreachable point when what follows is not ASCII (valid TOML though it is).
+          std::size_t j = i + 1, l = line, k = col;
+          for (; j < s.size() && (s[j] == ' ' || s[j] == '\t' || s[j] == '\r' || s[j] == '\n'); ++j) {
+            if (s[j] == '\n') {
+              ++l, k = 0;
+            } else {
+              ++k;
+            }
+          }
+          if (j < s.size() && static_cast<unsigned char>(s[j]) >= 0x80) {
+            const Decoded e = decode(s, j);
+            if (e.len == 0) return at(l, k + 1, bad_byte(static_cast<unsigned char>(s[j])));
+            std::string shown_c;
+            append_shown(shown_c, s, j, e);
+            return at(l, k + 1,
+                      fmt::format("character '{}' (U+{:04X}) right after a line-ending backslash in a multi-line string, "
+                                  "which toml++ 3.3 cannot read; put an ASCII character before it",
+                                  shown_c, static_cast<unsigned>(e.cp)));
+          }
         } else if (rest.substr(0, 3) == std::string(3, q)) {
           // Up to two more quotes belong to the string's content.
           step = 3;
@@ -142,6 +195,13 @@ std::optional<TextProblem> text_problem(std::string_view s) {
           in = In::toml;
         }
         break;
+      }
+    }
+    if (was != In::toml && was != In::comment && in == In::toml) {  // a string has ended
+      if (c == '\n') {
+        line_starts();
+      } else {
+        expect = false;
       }
     }
     // A step of several bytes is ASCII quotes and escapes: never a line break.

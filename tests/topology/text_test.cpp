@@ -43,3 +43,30 @@ TEST_CASE("text_problem finds non-ASCII outside strings and comments, and invali
   CHECK(at("a = \"\xed\xa0\x80\"") == "1:6: invalid UTF-8 (byte 0xed); a topology file is UTF-8 text");      // a surrogate
   CHECK(at("a = \"\xe2\x82\"") == "1:6: invalid UTF-8 (byte 0xe2); a topology file is UTF-8 text");          // short
 }
+
+TEST_CASE("text_problem finds a non-ASCII character right after a line-ending backslash, where toml++ 3.3 cannot read one") {
+  auto at = [](const std::string& text) {
+    const auto p = topology::text_problem(text);
+    return p ? std::to_string(p->line) + ":" + std::to_string(p->col) + ": " + p->what : std::string("none");
+  };
+  const std::string what = ": character '¡' (U+00A1) right after a line-ending backslash in a multi-line string, which toml++ 3.3 "
+                           "cannot read; put an ASCII character before it";
+  CHECK(at("a = \"\"\"\\¡\"\"\"\n") == "1:9" + what);
+  CHECK(at("a = \"\"\"x\\  \n\r\n  ¡\"\"\"\n") == "3:3" + what);
+  CHECK(at("a = \"\"\"x\\\n  y¡\"\"\"\n") == "none");
+  CHECK(at("a = \"x\\ ¡\"\n") == "none");  // a one-line string: toml++ refuses the escape itself
+}
+
+TEST_CASE("text_problem takes a quote for a string only where TOML lets one begin, as toml++ looks past any other") {
+  auto at = [](const std::string& text) {
+    const auto p = topology::text_problem(text);
+    return p ? std::to_string(p->line) + ":" + std::to_string(p->col) + ": " + p->what : std::string("none");
+  };
+  const std::string outside = ": unexpected character 'é' (U+00E9) outside a string or comment, where TOML allows only ASCII";
+  CHECK(at("a.\"é\" = 1\n[\"é\"]\n[a . 'é']\n[[\"é\".b]]\na = [\"x\", 'é']\nb = { \"é\" = 1, c.\"é\" = \"é\" }\nc = [\n  \"é\",\n]\n") ==
+        "none");
+  CHECK(at("x = 1\"\"\"é\"\"\"\n") == "1:9" + outside);     // a quote after a value
+  CHECK(at("x = 1979-05-27.\"é\"\n") == "1:17" + outside);  // a '.' in a value is no dotted key
+  CHECK(at("x = 1=\"é\"\n") == "1:8" + outside);            // nor is a second '='
+  CHECK(at("x = \"a\" \"é\"\n") == "1:10" + outside);       // a string after a string
+}
