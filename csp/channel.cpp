@@ -112,7 +112,8 @@ void ChannelCore::enable_input(AltState* alt, void* slot, int guard) {
   hold_reader(*alt->proc);
   // The same channel in two guards of one ALT: the first enabled one stands for both.
   if (reader_.alt == alt) return;
-  if (writer_.alt == alt) misuse("ALT input", "the same ALT also writes it");
+  // (Across kernels writer_ is the other thread's, and no ALT can write there anyway.)
+  if (!crosses_kernels() && writer_.alt == alt) misuse("ALT input", "the same ALT also writes it");
   if (reader_.proc) misuse("ALT input", "another process is already reading it");
   if (link_) check_reader_end(*alt->proc);
   reader_ = {alt->proc, alt, slot, guard};

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "csp/csp.hpp"
+#include "csp/threads.hpp"
 #include "net.hpp"
 
 using csp::In;
@@ -65,22 +66,29 @@ TEST_CASE("an output guard on a link channel is refused even when the reader is 
 TEST_CASE("on the wall clock an output guard between kernels is refused even when the reader waits") {
   csp::Kernel a, b;
   csp::Processor& pa = a.add_processor("A");
-  b.add_processor("B");
+  csp::Processor& pb = b.add_processor("B");
   csp::Channel<int> c("A->B");
   c.set_kernels(&a, &b);
   std::string what;
+  int got = 0;
   auto writer = [&]() -> Process {
+    co_await csp::sleep_until(csp::milliseconds(20));  // the reader has long been waiting
     try {
       co_await csp::pri_alt(csp::send(c.out(), 1));
     } catch (const std::logic_error& e) {
       what = e.what();
     }
   };
+  auto reader = [&]() -> Process { got = co_await c.in().read(); };
   a.spawn(pa, writer());
-  a.run();
+  b.spawn(pb, reader());
+  csp::KernelThreads threads({&a, &b});
+  threads.start(csp::milliseconds(100));
+  threads.join();
   CHECK(what ==
         "ALT output on channel 'A->B': output guards need a channel within a processor, "
         "and this one joins processors run by different threads");
+  CHECK(got == 0);  // nothing was handed over behind the link's back
 }
 
 // ---- shared ends (item 4) ----------------------------------------------------------
