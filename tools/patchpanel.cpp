@@ -98,6 +98,7 @@ int main(int argc, char** argv) {
       }
       if (*topo) return tools::topo(topo_path, dot_path);
       if (*ct) {
+        if (!trace.empty()) tools::check_writable(trace, "--trace");  // before the ring runs
         const auto r = demos::run_commstime(loops, par_delta ? demos::Delta::par : demos::Delta::seq, trace);
         fmt::print("commstime ({} delta): {} loops in {:.3f} s wall: {:.1f} ns per loop, {:.2f} ns per communication\n",
                    par_delta ? "PAR" : "SEQ", r.loops, r.wall_seconds, r.ns_per_loop(), r.ns_per_comm());

@@ -95,6 +95,8 @@ def case_outputs_first():
             failures.append(f"{option}: refused only after {time.monotonic() - start:.1f} s")
     expect(["topo", yale(), "--dot", os.path.join(missing, "n.dot")], 2,
            f"patchpanel: --dot: cannot open '{os.path.join(missing, 'n.dot')}': No such file or directory")
+    expect(["commstime", "--loops", "10", "--trace", os.path.join(missing, "c.json")], 2,
+           f"patchpanel: --trace: cannot open '{os.path.join(missing, 'c.json')}': No such file or directory")
     expect(["run", yale(), "--threads", "2"], 2,
            "patchpanel: --threads and --spin-us apply to --clock realtime; virtual time runs on one thread")
 

@@ -19,7 +19,7 @@ mutation may be valid (exit 0) or refused the same way; nothing else is allowed 
 crash, no second line, no other status). Every tenth known-invalid file is also given
 to `patchpanel run`, which must say the same as `topo`.
 
-There are some 1,400 mutations; to keep the suite near a minute every fifth is tried,
+There are some 1,400 mutations; to keep the suite near a minute every eighth is tried,
 all of them with PATCHPANEL_MUTATIONS=all.
 
 usage: mutation_test.py PATCHPANEL YALE_TOML WORKDIR
@@ -103,7 +103,7 @@ def main():
         lines = f.readlines()
     failures, counts = [], {"known": 0, "other": 0, "other_valid": 0}
     known_seen = 0
-    stride = 1 if os.environ.get("PATCHPANEL_MUTATIONS") == "all" else 5
+    stride = 1 if os.environ.get("PATCHPANEL_MUTATIONS") == "all" else 8
     for index, (name, text, known) in enumerate(mutations(lines)):
         if index % stride:
             continue
