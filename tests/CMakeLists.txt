@@ -66,7 +66,7 @@ set(patchpanel_cases
   "outputs_first:an output that cannot be opened is refused before the run, exit status 2"
   "full_disk:a failed write at the end is exit status 1 in one line, the other outputs written"
   "one_line:a message is one line whatever the names hold, and /dev/zero is read only up to 64 MiB"
-  "sigint_while_loading:SIGINT while the topology loads ends the command in one line, exit status 130")
+  "sigint_while_loading:SIGINT or SIGTERM while the topology loads ends run, trials or topo in one line, exit status 130, and trials between trials")
 foreach(c IN LISTS patchpanel_cases)
   string(REPLACE ":" ";" parts "${c}")
   list(GET parts 0 id)

@@ -91,6 +91,21 @@ void on_signal(int) {
   if (g_kernel) g_kernel->request_stop();
 }
 
+// Every command that loads a file catches SIGINT and SIGTERM first: one that comes
+// while the file is read or the network built ends the command in one line, not by
+// the signal.
+void catch_signals() {
+  g_interrupted = 0;
+  g_kernel = nullptr;
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+}
+
+int interrupted_start() {
+  fmt::print(stderr, "patchpanel: interrupted before the run started; nothing ran\n");
+  return 130;
+}
+
 struct ApexStats {
   std::size_t n = 0;
   double height_rms = 0, horizontal_rms = 0;
@@ -167,12 +182,7 @@ void check_writable(const std::string& path, const std::string& option) {
 }
 
 int run(const RunOptions& o) {
-  // SIGINT and SIGTERM are caught from the start: one that comes while the file is
-  // loaded or the network built ends the command in one line (below), not by the signal.
-  g_interrupted = 0;
-  g_kernel = nullptr;
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
+  catch_signals();
   // Options that do not fit together, before anything is read.
   if (o.clock != "virtual" && o.clock != "realtime") {
     throw UsageError(fmt::format("--clock {}: not known; valid: virtual, realtime", o.clock));
@@ -228,10 +238,7 @@ int run(const RunOptions& o) {
   // network runs on for kStopGrace so that every actuator goes torque-off, then stops;
   // summary, log and trace are written as for a run that reached its duration. One
   // that came before the run started ends the command here: nothing ran.
-  if (g_interrupted) {
-    fmt::print(stderr, "patchpanel: interrupted before the run started; nothing ran\n");
-    return 130;
-  }
+  if (g_interrupted) return interrupted_start();
   bool interrupted = false;
   g_kernel = realtime ? nullptr : &k;
   constexpr double kStopGrace = 0.02;
@@ -389,6 +396,7 @@ int run(const RunOptions& o) {
 }
 
 int trials(const TrialOptions& o) {
+  catch_signals();
   topology::Registry registry;
   nodes::register_juggler(registry);
   const topology::Topology topo = topology::load(o.topology, registry);
@@ -396,7 +404,12 @@ int trials(const TrialOptions& o) {
   std::uniform_real_distribution<double> u(-1, 1), z(o.z_min_m, o.z_max_m);
   int steady = 0;
   const auto start = std::chrono::steady_clock::now();
+  if (g_interrupted) return interrupted_start();
   for (int i = 0; i < o.trials; ++i) {
+    if (g_interrupted) {  // between trials: the tally so far
+      fmt::print("interrupted: {} of {} trials done, {} reached steady juggling within 20 impacts\n", i, o.trials, steady);
+      return 130;
+    }
     auto run = std::make_unique<nodes::JugglerRun>();
     run->scenario = nodes::scenario_from(topo, o.seed * 1000 + static_cast<std::uint64_t>(i));
     const sim::Vec3 target = run->scenario.plant.target_apex_m;
@@ -430,9 +443,14 @@ int trials(const TrialOptions& o) {
 }
 
 int topo(const std::string& path, const std::string& dot_path) {
+  catch_signals();
   topology::Registry registry;
   nodes::register_juggler(registry);
   const topology::Topology t = topology::load(path, registry);  // the same validation as `run`
+  if (g_interrupted) {
+    fmt::print(stderr, "patchpanel: interrupted while loading; nothing printed\n");
+    return 130;
+  }
   Output dot(dot_path, "--dot");
   fmt::print("{}", topology::summary(t));
   if (dot.open()) {

@@ -47,7 +47,7 @@ struct TrialOptions {
   double v_z_m_s = 1.0;         // initial vertical velocity within ± this
 };
 
-/// Runs the trials; returns the process exit status.
+/// Runs the trials; returns the process exit status (130 if interrupted).
 int trials(const TrialOptions& o);
 
 /// Runs the juggler's network; returns the process exit status: 0, 1 if an output
@@ -55,7 +55,8 @@ int trials(const TrialOptions& o);
 /// found before the run, 130 if SIGINT or SIGTERM came before the run started.
 int run(const RunOptions& o);
 
-/// Validates a topology and prints its summary (and DOT to `dot_path` if given).
+/// Validates a topology and prints its summary (and DOT to `dot_path` if given); 130
+/// if SIGINT or SIGTERM came while it loaded.
 int topo(const std::string& path, const std::string& dot_path);
 
 }  // namespace tools

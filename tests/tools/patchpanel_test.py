@@ -145,21 +145,37 @@ def case_one_line():
 def case_sigint_while_loading():
     """SIGINT while the file is still being read ends the command in one line, not by the signal."""
     fifo = "slow.toml"
-    if os.path.exists(fifo):
-        os.remove(fifo)
-    os.mkfifo(fifo)
-    p = subprocess.Popen([PATCHPANEL, "run", fifo, "--quiet", "--duration", "5"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    time.sleep(0.5)  # patchpanel is blocked opening the FIFO: loading has begun
+    for command, sig, line in ((["run", fifo, "--quiet", "--duration", "5"], signal.SIGINT,
+                                "patchpanel: interrupted before the run started; nothing ran"),
+                               (["run", fifo, "--quiet", "--clock", "realtime"], signal.SIGTERM,
+                                "patchpanel: interrupted before the run started; nothing ran"),
+                               (["trials", fifo, "--trials", "2"], signal.SIGINT,
+                                "patchpanel: interrupted before the run started; nothing ran"),
+                               (["topo", fifo], signal.SIGINT, "patchpanel: interrupted while loading; nothing printed")):
+        if os.path.exists(fifo):
+            os.remove(fifo)
+        os.mkfifo(fifo)
+        p = subprocess.Popen([PATCHPANEL, *command], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        time.sleep(0.5)  # patchpanel is blocked opening the FIFO: loading has begun
+        p.send_signal(sig)
+        time.sleep(0.2)
+        if p.poll() is not None:
+            failures.append(f"{command[0]}: {sig.name} while loading ended patchpanel at once: exit {p.returncode}, "
+                            f"stderr {p.stderr.read()!r}")
+            continue
+        with open(fifo, "w") as f, open(yale()) as y:
+            f.write(y.read())
+        out, err = p.communicate(timeout=30)
+        if p.returncode != 130 or err.decode() != line + "\n" or out:
+            failures.append(f"{command[0]}: {sig.name} while loading: exit {p.returncode}, stdout {out!r}, stderr {err!r}")
+    # Between trials, `trials` stops with the tally so far.
+    p = subprocess.Popen([PATCHPANEL, "trials", yale(), "--trials", "10000"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    time.sleep(1.5)
     p.send_signal(signal.SIGINT)
-    time.sleep(0.2)
-    if p.poll() is not None:
-        failures.append(f"SIGINT while loading ended patchpanel at once: exit {p.returncode}, stderr {p.stderr.read()!r}")
-        return
-    with open(fifo, "w") as f, open(yale()) as y:
-        f.write(y.read())
     out, err = p.communicate(timeout=30)
-    if p.returncode != 130 or err.decode() != "patchpanel: interrupted before the run started; nothing ran\n":
-        failures.append(f"SIGINT while loading: exit {p.returncode}, stderr {err!r}")
+    last = out.decode().splitlines()[-1] if out else ""
+    if p.returncode != 130 or err or not last.startswith("interrupted: ") or "of 10000 trials done" not in last:
+        failures.append(f"trials: SIGINT between trials: exit {p.returncode}, last line {last!r}, stderr {err!r}")
 
 
 def main():
