@@ -324,12 +324,15 @@ int run(const RunOptions& o) {
   j["actuators_torque_off"] = r.actuators_off;
   j["threads"] = n_kernels;
   j["spin_us"] = o.spin_us;
-  nlohmann::ordered_json load;
+  // Appended, not looked up: ordered_json's operator[] searches linearly, and the ids are
+  // unique already (a network of 100,000 processors made this quadratic).
+  nlohmann::ordered_json load = nlohmann::ordered_json::object();
+  auto& load_entries = load.get_ref<nlohmann::ordered_json::object_t&>();
   for (const auto& p : topo.processors) {
     const csp::Kernel& pk = *kernel_of.at(p.id);
     const csp::Processor& cpu = pk.processor(p.id);
-    load[p.id] = static_cast<double>(cpu.busy_ns(csp::Priority::high) + cpu.busy_ns(csp::Priority::low)) /
-                 static_cast<double>(std::max<csp::Time>(1, pk.now()));
+    load_entries.emplace_back(p.id, static_cast<double>(cpu.busy_ns(csp::Priority::high) + cpu.busy_ns(csp::Priority::low)) /
+                                        static_cast<double>(std::max<csp::Time>(1, pk.now())));
   }
   j["processor_load"] = load;
   // Timing: the 1 kHz feedback loop's lateness after each period.

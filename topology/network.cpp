@@ -5,6 +5,8 @@
 
 #include <algorithm>
 #include <set>
+#include <string_view>
+#include <unordered_map>
 
 namespace topology {
 
@@ -131,16 +133,15 @@ std::string summary(const Topology& t) {
   std::string s = fmt::format("{}: {} processors, {} links, {} processes, {} channels, routing {}\n",
                               shown(t.name.empty() ? t.file : t.name), t.processors.size(), t.links.size(), t.processes.size(),
                               t.channels.size(), t.strict_routing ? "strict" : "store-and-forward");
+  // Each processor's links and processes, gathered in one pass (a network may have 100,000).
+  std::unordered_map<std::string_view, std::vector<std::string>> links, procs;
+  for (const auto& l : t.links) {
+    links[l.a].push_back(fmt::format("{}->{}:{}", l.port_a, shown(l.b), l.port_b));
+    links[l.b].push_back(fmt::format("{}->{}:{}", l.port_b, shown(l.a), l.port_a));
+  }
+  for (const auto& q : t.processes) procs[q.processor].push_back(q.name);
   for (const auto& p : t.processors) {
-    std::vector<std::string> links, procs;
-    for (const auto& l : t.links) {
-      if (l.a == p.id) links.push_back(fmt::format("{}->{}:{}", l.port_a, shown(l.b), l.port_b));
-      if (l.b == p.id) links.push_back(fmt::format("{}->{}:{}", l.port_b, shown(l.a), l.port_a));
-    }
-    for (const auto& q : t.processes) {
-      if (q.processor == p.id) procs.push_back(q.name);
-    }
-    s += fmt::format("  {:<6} {:<5} links [{}]  processes [{}]\n", shown(p.id), p.kind, join(links), join(procs));
+    s += fmt::format("  {:<6} {:<5} links [{}]  processes [{}]\n", shown(p.id), p.kind, join(links[p.id]), join(procs[p.id]));
   }
   return s;
 }
@@ -148,11 +149,10 @@ std::string summary(const Topology& t) {
 std::string dot(const Topology& t, const Registry&) {
   std::string s = fmt::format("// {}: processors, their links and the processes placed on them\ngraph network {{\n", t.name);
   s += "  graph [rankdir=LR, fontname=\"Helvetica\"];\n  node [shape=record, fontname=\"Helvetica\", fontsize=10];\n";
+  std::unordered_map<std::string_view, std::string> procs_on;
+  for (const auto& q : t.processes) procs_on[q.processor] += "\\n" + q.name;
   for (const auto& p : t.processors) {
-    std::string procs;
-    for (const auto& q : t.processes) {
-      if (q.processor == p.id) procs += "\\n" + q.name;
-    }
+    const std::string& procs = procs_on[p.id];
     s += fmt::format("  \"{}\" [label=\"{{{} ({})|{}}}\"{}];\n", p.id, p.id, p.kind, procs.empty() ? "" : procs.substr(2),
                      p.kind == "host" ? ", style=dashed" : "");
   }
