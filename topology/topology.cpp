@@ -218,7 +218,7 @@ Topology parse(const std::string& source, const std::string& file, const Registr
       throw Error(where(file, key.source()), fmt::format("unknown section '{}'; valid: channel, hosts, link, network, process, processor, scenario", shown(key.str())));
     }
   }
-  for (const char* key : {"network", "scenario"}) {
+  for (const char* key : {"network", "scenario", "hosts"}) {
     const toml::node* n = root.get(key);
     if (n && !n->is_table()) throw Error(where(file, n->source()), fmt::format("'{}' must be a table ([{}])", key, key));
   }
@@ -241,6 +241,18 @@ Topology parse(const std::string& source, const std::string& file, const Registr
   }
   if (registry.scenario_check()) registry.scenario_check()(t);
 
+  // Hosts, for distributed runs (not built yet): each a table, with no keys so far;
+  // "local" is always there.
+  std::vector<std::string> hosts = {"local"};
+  if (const toml::table* h = root["hosts"].as_table()) {
+    for (const auto& [key, node] : *h) {
+      const std::string host(key.str());
+      if (!node.is_table()) throw Error(where(file, node.source()), fmt::format("host '{}' must be a table, like {} = {{}}", shown(host), shown(host)));
+      check_keys(*node.as_table(), {}, file, fmt::format("[hosts.{}]", shown(host)));
+      if (host != "local") hosts.push_back(host);
+    }
+  }
+
   // Processors.
   std::map<std::string, const ProcessorSpec*> procs;
   for (const toml::table* p : tables(root, "processor", file, {"id", "kind", "host"})) {
@@ -249,6 +261,10 @@ Topology parse(const std::string& source, const std::string& file, const Registr
     if (!kKinds.count(s.kind)) {
       throw Error(where(file, p->get("kind")->source()),
                   fmt::format("processor '{}': kind \"{}\" is not known; valid: host, t800", shown(s.id), shown(s.kind)));
+    }
+    if (std::find(hosts.begin(), hosts.end(), s.host) == hosts.end()) {
+      throw Error(where(file, p->get("host")->source()),
+                  fmt::format("processor '{}' placed on unknown host '{}'; known: {}", shown(s.id), shown(s.host), join(hosts)));
     }
     t.processors.push_back(s);
   }

@@ -289,3 +289,15 @@ TEST_CASE("a topology file is read up to 64 MiB") {
   CHECK_THROWS_WITH_AS(topology::load("/nonexistent.toml", f.r),
                        "/nonexistent.toml:1:1: cannot open the topology file: No such file or directory", topology::Error);
 }
+
+TEST_CASE("a processor's host is 'local' or one of [hosts], whose entries hold no keys yet") {
+  Fixture f;
+  const std::string text = kHead + kProcesses + kChannel;
+  CHECK(f.error(with(text, "id = \"a\"", "id = \"a\"\nhost = \"remote\"")) ==
+        "net.toml:7:8: processor 'a' placed on unknown host 'remote'; known: local");
+  CHECK(f.error("[hosts]\nremote = {}\n" + with(text, "id = \"a\"", "id = \"a\"\nhost = \"remote\"")) == "no error");
+  CHECK(f.error("[hosts]\nremote = { address = \"10.0.0.2\" }\n" + text) ==
+        "net.toml:2:12: unknown key 'address' in [hosts.remote]; known: (none)");
+  CHECK(f.error("[hosts]\nremote = 3\n" + text) == "net.toml:2:10: host 'remote' must be a table, like remote = {}");
+  CHECK(f.error("hosts = 3\n" + text) == "net.toml:1:9: 'hosts' must be a table ([hosts])");
+}
