@@ -202,7 +202,7 @@ class Channel final : public ChannelCore {
 
   /// Reads without waiting if a writer is there; throws Poisoned or on misuse.
   [[gnu::always_inline]] bool try_read(std::optional<T>& dst) {
-    hold_reader(detail::current());
+    hold_reader(*detail::t_current);  // only processes communicate: t_current is set
     if (!slow_) [[likely]] {  // fast paths: a plain channel
       ProcessState* w = writer_.proc;
       if (!w) {
@@ -240,7 +240,7 @@ class Channel final : public ChannelCore {
   }
   /// Writes without waiting if a reader is there; throws Poisoned or on misuse.
   [[gnu::always_inline]] bool try_write(T& v) {
-    hold_writer(detail::current());
+    hold_writer(*detail::t_current);
     if (!slow_) [[likely]] {  // fast paths: a plain channel
       ProcessState* r = reader_.proc;
       if (!r) {

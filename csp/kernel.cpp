@@ -37,7 +37,7 @@ Kernel::~Kernel() {
     p->handle_.destroy();
     p = next;
   }
-  if (trace_) trace_->close();
+  if (trace_) (void)trace_->close();
 }
 
 Processor& Kernel::add_processor(std::string name, ProcessorKind kind) {
@@ -293,7 +293,7 @@ std::vector<Kernel::ProcessTiming> Kernel::timing() const {
 // ---- tracing --------------------------------------------------------------------------
 
 void Kernel::trace_to(const std::string& path) {
-  if (trace_) trace_->close();
+  if (trace_) (void)trace_->close();
   trace_ = std::make_unique<Trace>(path);
   for (const auto& p : processors_) trace_->name_track(p->index(), p->name() + " (" + p->kind().name + ")");
   for (std::size_t i = 0; i < links_.size(); ++i) {
@@ -307,6 +307,8 @@ void Kernel::trace_to(const std::string& path) {
 }
 
 void Kernel::trace_hash_only() { trace_to(""); }
+
+std::string Kernel::close_trace() { return trace_ ? trace_->close() : std::string(); }
 
 std::uint64_t Kernel::trace_hash() const { return trace_ ? trace_->hash() : 0; }
 

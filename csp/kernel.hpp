@@ -232,6 +232,9 @@ class Kernel {
   /// FNV-1a hash of every trace record so far; 0 when not tracing.
   std::uint64_t trace_hash() const;
   Trace* trace() const { return trace_.get(); }
+  /// Finishes the trace file now (else the destructor does, silently); returns "" or
+  /// the one-line reason a write failed.
+  std::string close_trace();
 
   /// One live process's timed wake-ups (a deadline miss: served > detail::kLateWakeup late).
   struct ProcessTiming {

@@ -36,7 +36,7 @@ Trace::Trace(const std::string& path) : path_(path) {
   }
 }
 
-Trace::~Trace() { close(); }
+Trace::~Trace() { (void)close(); }
 
 void Trace::emit(const std::string& record) {
   for (unsigned char c : record) hash_ = (hash_ ^ c) * 1099511628211ull;
@@ -49,7 +49,9 @@ void Trace::emit(const std::string& record) {
 
 void Trace::flush() {
   if (file_ && !buffer_.empty()) {
-    std::fwrite(buffer_.data(), 1, buffer_.size(), file_);
+    if (std::fwrite(buffer_.data(), 1, buffer_.size(), file_) != buffer_.size() && write_errno_ == 0) {
+      write_errno_ = errno ? errno : EIO;
+    }
     buffer_.clear();
   }
 }
@@ -74,15 +76,18 @@ void Trace::flow(std::uint64_t pid, std::uint64_t tid, Time at, std::uint64_t id
                    begin ? "s" : "f", id, pid, tid, us(at), begin ? "" : R"(,"bp":"e")"));
 }
 
-void Trace::close() {
-  if (closed_) return;
-  closed_ = true;
-  if (file_) {
-    buffer_ += "\n]}\n";
-    flush();
-    std::fclose(file_);
-    file_ = nullptr;
+std::string Trace::close() {
+  if (!closed_) {
+    closed_ = true;
+    if (file_) {
+      buffer_ += "\n]}\n";
+      flush();
+      if (std::fclose(file_) != 0 && write_errno_ == 0) write_errno_ = errno ? errno : EIO;
+      file_ = nullptr;
+    }
   }
+  if (write_errno_ == 0) return {};
+  return fmt::format("trace: cannot write '{}': {}", path_, std::strerror(write_errno_));
 }
 
 }  // namespace csp

@@ -33,8 +33,9 @@ class Trace {
 
   std::uint64_t hash() const { return hash_; }
   std::uint64_t records() const { return records_; }
-  /// Writes what is buffered and the closing bracket.
-  void close();
+  /// Writes what is buffered and the closing bracket. Returns "" or, if any write
+  /// failed (a full disk, /dev/full), one line saying which file and why.
+  std::string close();
 
  private:
   void emit(const std::string& record);
@@ -46,6 +47,7 @@ class Trace {
   std::uint64_t hash_ = 1469598103934665603ull;  // FNV-1a offset basis
   std::uint64_t records_ = 0;
   bool closed_ = false;
+  int write_errno_ = 0;  // the first failed write's errno, 0 if none
 };
 
 }  // namespace csp

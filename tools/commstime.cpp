@@ -63,6 +63,7 @@ CommstimeResult run_commstime(std::uint64_t loops, Delta delta, const std::strin
   k.run();
   r.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   r.resumes = k.resumes();
+  r.trace_error = k.close_trace();
   return r;
 }
 

@@ -19,6 +19,7 @@ struct CommstimeResult {
   double wall_seconds = 0;
   std::uint64_t resumes = 0;   // process resumptions the kernel made
   std::uint64_t last_value = 0;
+  std::string trace_error;     // "" or why the trace file could not be written
   double ns_per_loop() const { return wall_seconds * 1e9 / static_cast<double>(loops); }
   double ns_per_comm() const { return ns_per_loop() / 4; }
 };

@@ -381,6 +381,7 @@ int run(const RunOptions& o) {
     figure_ok = check(figure_file.close()) && figure_ok;
   }
   const bool log_ok = check(log.close());
+  const bool trace_ok = check(k.close_trace());
   fmt::print("{}: {:.0f} s simulated in {:.1f} s ({:.0f}x real time){}: {} impacts, {} drops, longest run {} impacts; "
              "apex error {:.1f} cm rms in height, {:.1f} cm horizontally (after the first 20 impacts of each run)\n",
              topo.name, t_end, wall_s, t_end / wall_s, interrupted ? ", interrupted" : "", r.impacts.size(), r.drops,
@@ -388,7 +389,7 @@ int run(const RunOptions& o) {
   if (!o.summary_path.empty() && summary_ok) fmt::print("summary: {}\n", o.summary_path);
   if (!o.figure_path.empty() && figure_ok) fmt::print("figure:  {}\n", o.figure_path);
   if (!o.log_path.empty() && log_ok) fmt::print("log:     {}\n", o.log_path);
-  if (!o.trace_path.empty()) fmt::print("trace:   {}\n", o.trace_path);
+  if (!o.trace_path.empty() && trace_ok) fmt::print("trace:   {}\n", o.trace_path);
   if (!failed.empty()) {
     std::string line;
     for (const auto& f : failed) line += (line.empty() ? "" : "; ") + f;

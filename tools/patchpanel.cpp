@@ -106,6 +106,10 @@ int main(int argc, char** argv) {
           fmt::print(stderr, "patchpanel: commstime: last value {} but expected {}\n", r.last_value, r.loops - 1);
           return 1;
         }
+        if (!r.trace_error.empty()) {
+          fmt::print(stderr, "patchpanel: {}\n", topology::one_line(r.trace_error));
+          return 1;
+        }
         if (!trace.empty()) fmt::print("trace written to {}\n", trace);
       }
     } catch (const topology::Error& e) {

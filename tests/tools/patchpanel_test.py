@@ -122,6 +122,13 @@ def case_full_disk():
            "--log: cannot write '/dev/full': No space left on device")
     with open("/dev/full", "w") as full:
         expect(["topo", yale()], 1, "patchpanel: cannot write standard output: No space left on device", stdout=full)
+    # The trace is written as the run goes and finished at its end: a failed write is found.
+    status, out, err = expect(["run", yale(), "--quiet", "--duration", "0.5", "--trace", "/dev/full", "--log", "log.csv"], 1,
+                              "patchpanel: trace: cannot write '/dev/full': No space left on device")
+    if "trace:" in out or "log:     log.csv" not in out:
+        failures.append(f"stdout: {out!r}")
+    expect(["commstime", "--loops", "1000", "--trace", "/dev/full"], 1,
+           "patchpanel: trace: cannot write '/dev/full': No space left on device")
 
 
 def case_one_line():
