@@ -78,7 +78,8 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     if (e.get_exit_code() == 0) return app.exit(e);  // --help
-    fmt::print(stderr, "patchpanel: {}; see 'patchpanel --help'\n", topology::one_line(e.what()));
+    // CLI11's message may hold a name of any length (a path): cut like every name.
+    fmt::print(stderr, "patchpanel: {}; see 'patchpanel --help'\n", topology::shown(e.what()));
     return 2;
   }
   // The subcommand: bad input is exit status 2, a failure while running 1.

@@ -147,6 +147,10 @@ def case_one_line():
            "scenario")
     expect(["run", "\x1b]0;title\x07", "--quiet"], 2,
            "patchpanel: topology: File does not exist: \\x1b]0;title\\x07; see 'patchpanel --help'")
+    # CLI11's own messages are cut like names: the whole message at 200 characters.
+    long_path = "/no/such/" + "d" * 300 + ".toml"
+    message = "topology: File does not exist: " + long_path
+    expect(["topo", long_path], 2, "patchpanel: " + message[:200] + "…; see 'patchpanel --help'")
 
 
 def case_sigint_while_loading():
