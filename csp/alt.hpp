@@ -81,11 +81,12 @@ struct InputGuard final : detail::Guard<InputGuard<T, F>> {
   F body;
   std::optional<T> slot;
 
-  bool ready(const Kernel&, const ProcessState&) const override { return ch->input_ready(); }
-  void commit() override {
-    ch->hold_reader(detail::current());
-    ch->take(slot);
+  /// Before pass 1: the ALT's process must be able to hold this end (enabled guards only).
+  void claim(ProcessState& p) {
+    if (this->enabled_) ch->hold_reader(p);
   }
+  bool ready(const Kernel&, const ProcessState&) const override { return ch->input_ready(); }
+  void commit() override { ch->take(slot); }
   void enable(AltState* alt, int i, Kernel&, const ProcessState&) override {
     ch->enable_input(alt, &slot, i);
   }
@@ -100,18 +101,21 @@ struct InputGuard final : detail::Guard<InputGuard<T, F>> {
 /// a link, only: building one on any other channel throws std::logic_error.
 template <class T, class F>
 struct OutputGuard final : detail::Guard<OutputGuard<T, F>> {
-  OutputGuard(Channel<T>* c, T v, F f) : ch(c), value(std::move(v)), body(std::move(f)) {
-    ch->check_output_guard();  // refused whether or not the reader is already waiting
-  }
+  OutputGuard(Channel<T>* c, T v, F f) : ch(c), value(std::move(v)), body(std::move(f)) {}
   Channel<T>* ch;
   T value;
   F body;
 
-  bool ready(const Kernel&, const ProcessState&) const override { return ch->output_ready(); }
-  void commit() override {
-    ch->hold_writer(detail::current());
-    ch->give(value);
+  /// Before pass 1: refused on a link or between kernels whatever the reader is doing
+  /// (taken because the reader happened to wait, it would skip the link), and the end
+  /// must be the ALT's process's to hold. Enabled guards only.
+  void claim(ProcessState& p) {
+    if (!this->enabled_) return;
+    ch->check_output_guard();
+    ch->hold_writer(p);
   }
+  bool ready(const Kernel&, const ProcessState&) const override { return ch->output_ready(); }
+  void commit() override { ch->give(value); }
   void enable(AltState* alt, int i, Kernel&, const ProcessState&) override {
     ch->enable_output(alt, &value, i);
   }
@@ -138,6 +142,7 @@ struct TimerGuard final : detail::Guard<TimerGuard<F>> {
     }
   } wake;
 
+  void claim(ProcessState&) {}
   Time due(const ProcessState& p) const { return round_up(at, p.processor_->tick(p.priority_)); }
   bool ready(const Kernel& k, const ProcessState& p) const override { return due(p) <= k.now(); }
   void commit() override {}
@@ -156,6 +161,7 @@ template <class F>
 struct SkipGuard final : detail::Guard<SkipGuard<F>> {
   explicit SkipGuard(F f) : body(std::move(f)) {}
   F body;
+  void claim(ProcessState&) {}
   bool ready(const Kernel&, const ProcessState&) const override { return true; }
   void commit() override {}
   void enable(AltState*, int, Kernel&, const ProcessState&) override {}
@@ -213,6 +219,7 @@ class AltAwaiter : AltRun {
 
   bool await_ready() {
     proc_ = &current();
+    std::apply([this](auto&... g) { (g.claim(*proc_), ...); }, guards_);
     const Kernel& k = proc_->processor_->kernel();
     if constexpr (Fair) {  // pass 1, starting after the guard chosen last time
       std::size_t i = proc_->alt_rotation_ % kN;
@@ -311,6 +318,8 @@ class ReplicatedAlt : AltRun {
   ReplicatedAlt(const ReplicatedAlt&) = delete;
 
   bool await_ready() {
+    ProcessState& p = current();
+    for (auto& g : guards_) g.claim(p);
     ptrs_.reserve(guards_.size());
     for (auto& g : guards_) ptrs_.push_back(&g);
     return pass1(ptrs_.data(), ptrs_.size(), Fair);

@@ -40,22 +40,28 @@ ChannelCore::ChannelCore(std::string name, Link* link)
     : name_(name.empty() ? default_name() : std::move(name)), link_(link), slow_(link != nullptr) {}
 
 ChannelCore::~ChannelCore() {
+  // A process still holding an end (waiting on it or not) would use freed memory next.
   ProcessState* waiter = reader_.proc ? reader_.proc : writer_.proc;
-  if (waiter) {
-    const bool waiter_reads = waiter == reader_.proc;
+  ProcessState* holder = waiter ? waiter : reader_end_.proc ? reader_end_.proc : writer_end_.proc;
+  if (holder) {
+    const bool reads = waiter ? waiter == reader_.proc : holder == reader_end_.proc;
     if (crosses_kernels() && (reader_kernel_->running() || writer_kernel_->running())) {
       // The other kernel's thread may be touching this channel: nothing safe is left.
-      std::fprintf(stderr, "channel '%s' destroyed while its kernels run, with a process %s it\n",
-                   name_.c_str(), waiter_reads ? "reading" : "writing");
+      std::fprintf(stderr, "channel '%s' destroyed while its kernels run, with process '%s' holding its %s end\n",
+                   name_.c_str(), holder->name().c_str(), reads ? "reading" : "writing");
       std::abort();
     }
-    Kernel& k = kernel_of(*waiter);
-    (reader_kernel_ ? *reader_kernel_ : k).cancel(&arrival_);
-    (writer_kernel_ ? *writer_kernel_ : k).cancel(&ack_);
+    Kernel& k = kernel_of(*holder);
+    if (waiter) {
+      (reader_kernel_ ? *reader_kernel_ : k).cancel(&arrival_);
+      (writer_kernel_ ? *writer_kernel_ : k).cancel(&ack_);
+    }
     if (!k.failing()) {
-      k.fail(fmt::format("channel '{}' destroyed while process '{}' on processor '{}' was {} it", name_,
-                         waiter->name(), waiter->processor_->name(), waiter_reads ? "reading" : "writing"),
-             waiter);
+      k.fail(waiter ? fmt::format("channel '{}' destroyed while process '{}' on processor '{}' was {} it", name_,
+                                  waiter->name(), waiter->processor_->name(), reads ? "reading" : "writing")
+                    : fmt::format("channel '{}' destroyed while process '{}' on processor '{}' still holds its {} end",
+                                  name_, holder->name(), holder->processor_->name(), reads ? "reading" : "writing"),
+             holder);
     }
     for (Waiter* w : {&reader_, &writer_}) {
       if (!w->proc) continue;
@@ -65,6 +71,11 @@ ChannelCore::~ChannelCore() {
       w->proc->wait_object_ = nullptr;
       *w = {};
     }
+    // Its holders must not poison it when they end.
+    for (ProcessState* p : {reader_end_.proc, writer_end_.proc}) {
+      if (!p) continue;
+      std::erase_if(p->ports_, [this](const PortRef& r) { return r.channel == this; });
+    }
   }
   if (reader_end_.proc) detach(reader_end_);
   if (writer_end_.proc) detach(writer_end_);
@@ -72,27 +83,26 @@ ChannelCore::~ChannelCore() {
 
 void ChannelCore::drop_poisoned_arrival() {
   arrived_ = false;
-  if (crosses_kernels()) {
-    writer_kernel_->post([this] { wake_poisoned(writer_); });
-  } else {
-    wake_poisoned(writer_);
-  }
+  // Between kernels the writer hears from the reader's kernel's poison step (poison()).
+  if (!crosses_kernels()) wake_poisoned(writer_);
 }
 
 void ChannelCore::poison() {
   if (poisoned_.exchange(true, std::memory_order_acq_rel)) return;
   if (crosses_kernels()) {
     // The reader's kernel decides the writer's fate, since only it knows whether the
-    // message was taken: taken, the acknowledgement is already on its way and the write
-    // completes; not yet taken (or still to arrive), the message is dropped and the
-    // writer is told of the poison. The writer's kernel does nothing on its own.
+    // message was taken. It drops a message not yet taken (and any that arrives from
+    // now on: on_arrival sees the poison), then tells the writer's kernel, whose posts
+    // it orders after the acknowledgement of any message taken before: if that
+    // acknowledgement is on its way the write completes, otherwise it fails. The
+    // writer's kernel never decides on its own.
     reader_kernel_->post([this] {
-      if (arrival_.scheduled() || arrived_) {
-        reader_kernel_->cancel(&arrival_);
-        arrived_ = false;
-        writer_kernel_->post([this] { wake_poisoned(writer_); });
-      }
+      reader_kernel_->cancel(&arrival_);
+      arrived_ = false;
       wake_poisoned(reader_);
+      writer_kernel_->post([this] {
+        if (!ack_.scheduled()) wake_poisoned(writer_);
+      });
     });
     return;
   }
@@ -109,7 +119,7 @@ void ChannelCore::poison() {
 }
 
 void ChannelCore::enable_input(AltState* alt, void* slot, int guard) {
-  hold_reader(*alt->proc);
+  // (The ALT's guards have claimed their ends before pass 1: see the guards' claim().)
   // The same channel in two guards of one ALT: the first enabled one stands for both.
   if (reader_.alt == alt) return;
   // (Across kernels writer_ is the other thread's, and no ALT can write there anyway.)
@@ -120,8 +130,6 @@ void ChannelCore::enable_input(AltState* alt, void* slot, int guard) {
 }
 
 void ChannelCore::enable_output(AltState* alt, void* value, int guard) {
-  check_output_guard();
-  hold_writer(*alt->proc);
   if (writer_.alt == alt) return;
   if (reader_.alt == alt) misuse("ALT output", "the same ALT also reads it");
   if (writer_.proc) misuse("ALT output", "another process is already writing it");

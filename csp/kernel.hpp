@@ -296,8 +296,8 @@ class Kernel {
   std::mutex post_mutex_;
   std::vector<std::function<void()>> posted_;
   std::atomic<bool> has_posts_{false};
-  std::atomic<bool> stop_requested_{false};
-  std::atomic<bool> running_{false};  // set under post_mutex_; read without it as a hint
+  std::atomic<bool> stop_requested_{false};  // set under post_mutex_; read without it as a hint
+  std::atomic<bool> running_{false};         // inside run_until(), for channels' destructors
   std::vector<std::unique_ptr<Link>> links_;
 
 };

@@ -91,6 +91,21 @@ TEST_CASE("on the wall clock an output guard between kernels is refused even whe
   CHECK(got == 0);  // nothing was handed over behind the link's back
 }
 
+TEST_CASE("a disabled output guard on a link channel is no error: it is never offered") {
+  csp::Kernel k{1};
+  csp::Processor& a = k.add_processor("A", test::fine_t800());
+  csp::Processor& b = k.add_processor("B", test::fine_t800());
+  csp::Link& link = k.connect(a, 0, b, 1, {});
+  csp::Channel<int> c("over", &link);
+  std::size_t chosen = 99;
+  auto writer = [&]() -> Process {
+    chosen = co_await csp::pri_alt(csp::send(c.out(), 5).when(false), csp::skip());
+  };
+  k.spawn(a, writer(), "writer");
+  k.run();
+  CHECK(chosen == 1);
+}
+
 // ---- shared ends (item 4) ----------------------------------------------------------
 
 TEST_CASE("a second writer is caught at its first write, naming both, though the first is not waiting") {
@@ -110,6 +125,20 @@ TEST_CASE("a second reader is caught in an ALT too, naming both") {
   auto alt_reader = [&]() -> Process {
     co_await test::pause_for(100);
     co_await csp::pri_alt(csp::on(c.in()), csp::after(1'000'000));
+  };
+  n.k.spawn(n.p, read_n(c.in(), 1), "first");
+  n.k.spawn(n.q, alt_reader(), "second");
+  CHECK(failure_of(n.k) ==
+        "process 'second' on processor 'Q' failed at t=0.000000100 s: read on channel 'shared': "
+        "processes 'first' and 'second' both read it (channels are one-to-one)");
+}
+
+TEST_CASE("an ALT naming an end another live process holds is caught even when another guard is ready") {
+  test::Net n;
+  csp::Channel<int> c("shared");
+  auto alt_reader = [&]() -> Process {
+    co_await test::pause_for(100);
+    co_await csp::pri_alt(csp::skip(), csp::on(c.in()));  // SKIP is ready: pass 1 takes it
   };
   n.k.spawn(n.p, read_n(c.in(), 1), "first");
   n.k.spawn(n.q, alt_reader(), "second");
@@ -191,6 +220,22 @@ TEST_CASE("a channel destroyed while a process waits on it fails the run, naming
                        "deadlock at t=0.000000100 s: 1 process blocked, none can run\n"
                        "  process 'waiter' on processor 'P' (low priority): waiting on a channel that was destroyed",
                        csp::Deadlock);
+}
+
+TEST_CASE("a channel destroyed while a live process holds an end fails the run, though it is not waiting") {
+  test::Net n;
+  auto c = std::make_unique<csp::Channel<int>>("held");
+  auto reader = [](In<int> in) -> Process {
+    (void)co_await in.read();
+    co_await test::pause_for(1'000);
+    (void)co_await in.read();  // would read freed memory
+  };
+  auto writer = [](Out<int> out) -> Process { co_await out.write(1); };
+  n.k.spawn(n.p, reader(c->in()), "reader");
+  n.k.spawn(n.q, writer(c->out()), "writer");
+  n.k.run_until(10);  // the reader sleeps, holding the reading end; the writer has ended
+  c.reset();
+  CHECK(failure_of(n.k) == "channel 'held' destroyed while process 'reader' on processor 'P' still holds its reading end");
 }
 
 TEST_CASE("a link channel destroyed with its message in flight fails the run and cancels the message") {
