@@ -98,7 +98,7 @@ struct InputGuard final : detail::Guard<InputGuard<T, F>> {
 };
 
 /// Output guard: ready when the reader is waiting. Channels within one kernel, without
-/// a link, only: building one on any other channel throws std::logic_error.
+/// a link, only: an enabled one on any other channel throws std::logic_error.
 template <class T, class F>
 struct OutputGuard final : detail::Guard<OutputGuard<T, F>> {
   OutputGuard(Channel<T>* c, T v, F f) : ch(c), value(std::move(v)), body(std::move(f)) {}
@@ -319,9 +319,11 @@ class ReplicatedAlt : AltRun {
 
   bool await_ready() {
     ProcessState& p = current();
-    for (auto& g : guards_) g.claim(p);
     ptrs_.reserve(guards_.size());
-    for (auto& g : guards_) ptrs_.push_back(&g);
+    for (auto& g : guards_) {
+      g.claim(p);
+      ptrs_.push_back(&g);
+    }
     return pass1(ptrs_.data(), ptrs_.size(), Fair);
   }
   void await_suspend(std::coroutine_handle<>) { pass2(ptrs_.data(), ptrs_.size()); }

@@ -11,8 +11,22 @@
 namespace csp {
 
 namespace {
-void attach(EndHolder& e, ProcessState& p);
-void detach(EndHolder& e);
+// The process that `p` is part of: its PAR's parent, or the caller of a SEQ call.
+const ProcessState* parent_of(const ProcessState& p) {
+  return p.caller_ ? p.caller_ : p.join_ ? p.join_->parent : nullptr;
+}
+void attach(EndHolder& e, ProcessState& p) {
+  e.proc = &p;
+  e.prev = nullptr;
+  e.next = p.held_;
+  if (p.held_) p.held_->prev = &e;
+  p.held_ = &e;
+}
+void detach(EndHolder& e) {
+  if (e.prev) e.prev->next = e.next; else e.proc->held_ = e.next;
+  if (e.next) e.next->prev = e.prev;
+  e = {e.channel, e.input, nullptr, nullptr, nullptr};
+}
 
 void wake_poisoned(Waiter& slot) {
   if (!slot.proc) return;
@@ -24,9 +38,7 @@ void wake_poisoned(Waiter& slot) {
     detail::make_ready(x.proc);
   }
 }
-}  // namespace
 
-namespace {
 // Channels made outside any process: "channel0", "channel1", ... per thread.
 thread_local std::uint64_t t_unowned_channels = 0;
 
@@ -124,7 +136,6 @@ void ChannelCore::enable_input(AltState* alt, void* slot, int guard) {
   if (reader_.alt == alt) return;
   // (Across kernels writer_ is the other thread's, and no ALT can write there anyway.)
   if (!crosses_kernels() && writer_.alt == alt) misuse("ALT input", "the same ALT also writes it");
-  if (reader_.proc) misuse("ALT input", "another process is already reading it");
   if (link_) check_reader_end(*alt->proc);
   reader_ = {alt->proc, alt, slot, guard};
 }
@@ -132,7 +143,6 @@ void ChannelCore::enable_input(AltState* alt, void* slot, int guard) {
 void ChannelCore::enable_output(AltState* alt, void* value, int guard) {
   if (writer_.alt == alt) return;
   if (reader_.alt == alt) misuse("ALT output", "the same ALT also reads it");
-  if (writer_.proc) misuse("ALT output", "another process is already writing it");
   writer_ = {alt->proc, alt, value, guard};
 }
 
@@ -149,24 +159,6 @@ void ChannelCore::refuse_output_guard() const {
       name_, link_->label()));
 }
 
-namespace {
-// The process that `p` is part of: its PAR's parent, or the caller of a SEQ call.
-const ProcessState* parent_of(const ProcessState& p) {
-  return p.caller_ ? p.caller_ : p.join_ ? p.join_->parent : nullptr;
-}
-void attach(EndHolder& e, ProcessState& p) {
-  e.proc = &p;
-  e.prev = nullptr;
-  e.next = p.held_;
-  if (p.held_) p.held_->prev = &e;
-  p.held_ = &e;
-}
-void detach(EndHolder& e) {
-  if (e.prev) e.prev->next = e.next; else e.proc->held_ = e.next;
-  if (e.next) e.next->prev = e.prev;
-  e = {e.channel, e.input, nullptr, nullptr, nullptr};
-}
-}  // namespace
 
 void ChannelCore::claim(EndHolder& e, ProcessState& p) {
   if (e.proc) {

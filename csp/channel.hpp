@@ -15,8 +15,10 @@
 //   - each end is held by one process at a time (EndHolder): the first to use it, until
 //     it ends or hands the end to a PAR branch or SEQ call it waits for. A process that
 //     uses an end another live process holds is misuse, caught at its first use.
-//   - a channel destroyed while a process waits on it, or with a message on its link,
-//     fails the run naming both (the process would otherwise wait on freed memory).
+//     (So a party waiting on the channel is always its end's holder: the holder check,
+//     made first, is the only misuse check the rendezvous needs.)
+//   - a channel destroyed while a live process holds one of its ends fails the run
+//     naming both (the process would otherwise use freed memory).
 // Misuse (two readers, or two writers) throws std::logic_error naming the channel and
 // both processes.
 #pragma once
@@ -205,10 +207,7 @@ class Channel final : public ChannelCore {
     hold_reader(*detail::t_current);  // only processes communicate: t_current is set
     if (!slow_) [[likely]] {  // fast paths: a plain channel
       ProcessState* w = writer_.proc;
-      if (!w) {
-        if (reader_.proc) [[unlikely]] misuse("read", "another process is already reading it");
-        return false;
-      }
+      if (!w) return false;
       if (!writer_.alt) {  // a plain writer waits (so no reader can be)
         dst.emplace(std::move(*static_cast<T*>(writer_.slot)));
         writer_.proc = nullptr;
@@ -220,7 +219,6 @@ class Channel final : public ChannelCore {
   }
   [[gnu::noinline]] bool try_read_slow(std::optional<T>& dst) {
     if (poisoned()) throw Poisoned(name_);
-    if (reader_.proc) misuse("read", "another process is already reading it");
     if (link_ || crosses_kernels()) {
       if (link_) check_reader_end(detail::current());
       if (!arrived_) return false;
@@ -243,10 +241,7 @@ class Channel final : public ChannelCore {
     hold_writer(*detail::t_current);
     if (!slow_) [[likely]] {  // fast paths: a plain channel
       ProcessState* r = reader_.proc;
-      if (!r) {
-        if (writer_.proc) [[unlikely]] misuse("write", "another process is already writing it");
-        return false;
-      }
+      if (!r) return false;
       if (!reader_.alt) {  // a plain reader waits (so no writer can be)
         static_cast<std::optional<T>*>(reader_.slot)->emplace(std::move(v));
         reader_.proc = nullptr;
@@ -258,7 +253,6 @@ class Channel final : public ChannelCore {
   }
   [[gnu::noinline]] bool try_write_slow(T& v) {
     if (poisoned()) throw Poisoned(name_);
-    if (writer_.proc) misuse("write", "another process is already writing it");
     if (link_ || crosses_kernels() || !reader_.offered()) return false;
     give(std::move(v));
     return true;
