@@ -48,6 +48,7 @@ find_package(Boost 1.74 REQUIRED)
 find_package(Threads REQUIRED)
 
 add_subdirectory(csp)
+add_subdirectory(csp/dds)
 add_subdirectory(sim)
 add_subdirectory(topology)
 add_subdirectory(nodes)

@@ -3,6 +3,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 
@@ -100,6 +101,12 @@ void ChannelCore::drop_poisoned_arrival() {
 }
 
 void ChannelCore::poison() {
+  if (remote_) {
+    if (!writes_here_) return decide_remote_poison();  // the reader's host decides, here and now
+    // The writer's host tells the reader's, and its writer hears the decision back.
+    if (!poisoned_.exchange(true, std::memory_order_acq_rel)) remote_->poison();
+    return;
+  }
   if (poisoned_.exchange(true, std::memory_order_acq_rel)) return;
   if (crosses_kernels()) {
     // The reader's kernel decides the writer's fate, since only it knows whether the
@@ -147,6 +154,12 @@ void ChannelCore::enable_output(AltState* alt, void* value, int guard) {
 }
 
 void ChannelCore::refuse_output_guard() const {
+  if (remote_) {
+    throw std::logic_error(fmt::format(
+        "ALT output on channel '{}': output guards need a channel within a processor, "
+        "and this one joins processors on different hosts",
+        name_));
+  }
   if (crosses_kernels()) {
     throw std::logic_error(fmt::format(
         "ALT output on channel '{}': output guards need a channel within a processor, "
@@ -223,6 +236,11 @@ int ChannelCore::writer_direction_slow(const ProcessState& p) {
 
 void ChannelCore::acknowledge() {
   arrived_ = false;
+  if (remote_) {
+    const Time now = reader_kernel_->now();
+    remote_->acknowledge((link_ ? link_->acknowledge(dir_, now) : now) - now, remote_seq_++);
+    return;
+  }
   if (crosses_kernels()) {
     const Time now = reader_kernel_->now();
     const Time at = link_ ? link_->acknowledge(dir_, now) : now;
@@ -231,6 +249,44 @@ void ChannelCore::acknowledge() {
   }
   Kernel& k = link_->end(0).kernel();
   k.schedule(&ack_, link_->acknowledge(dir_, k.now()));
+}
+
+// ---- between hosts: the transport's threads post into the local kernel -----------------
+
+void ChannelCore::remote_arrival(std::span<const std::uint8_t> bytes, Time modelled_ns) {
+  std::vector<std::uint8_t> copy(bytes.begin(), bytes.end());
+  reader_kernel_->post([this, copy = std::move(copy), modelled_ns] {
+    if (poisoned()) return;  // dropped: the writer hears so from this host's decision
+    std::copy(copy.begin(), copy.end(), bytes_.reset(copy.size()));
+    reader_kernel_->schedule(&arrival_, reader_kernel_->now() + modelled_ns);
+  });
+}
+
+void ChannelCore::remote_acknowledged(Time modelled_ns) {
+  writer_kernel_->post([this, modelled_ns] { writer_kernel_->schedule(&ack_, writer_kernel_->now() + modelled_ns); });
+}
+
+void ChannelCore::remote_poisoned() {
+  reader_kernel_->post([this] {
+    if (writes_here_) {
+      // The reader's host has decided: an acknowledgement that came before the decision
+      // completes the write; otherwise the write fails.
+      poisoned_.store(true, std::memory_order_release);
+      if (!ack_.scheduled()) wake_poisoned(writer_);
+      return;
+    }
+    decide_remote_poison();
+  });
+}
+
+void ChannelCore::decide_remote_poison() {
+  if (poisoned_.exchange(true, std::memory_order_acq_rel)) return;
+  // A message not yet taken is dropped; the writer's host hears the decision after the
+  // acknowledgement of any message taken before (one stream, in order).
+  reader_kernel_->cancel(&arrival_);
+  arrived_ = false;
+  wake_poisoned(reader_);
+  remote_->poison();
 }
 
 void ChannelCore::AckEvent::fire(Kernel&) {

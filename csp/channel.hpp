@@ -17,6 +17,10 @@
 //     uses an end another live process holds is misuse, caught at its first use.
 //     (So a party waiting on the channel is always its end's holder: the holder check,
 //     made first, is the only misuse check the rendezvous needs.)
+//   - across hosts (set_remote(), csp/remote.hpp), the same again: each host has one
+//     end; the message goes out by Remote::send and comes in by remote_arrival(), the
+//     acknowledgement back by Remote::acknowledge and remote_acknowledged(), both
+//     posted into the local kernel, and each delayed by the link's model if any.
 //   - a channel destroyed while a live process holds one of its ends fails the run
 //     naming both (the process would otherwise use freed memory).
 // Misuse (two readers, or two writers) throws std::logic_error naming the channel and
@@ -37,6 +41,7 @@
 #include "csp/kernel.hpp"
 #include "csp/link.hpp"
 #include "csp/process.hpp"
+#include "csp/remote.hpp"
 
 namespace csp {
 
@@ -92,8 +97,29 @@ class ChannelCore {
     reader_kernel_ = reader;
     slow_ = true;
   }
-  /// Whether the two ends are run by different kernels.
+  /// Whether the two ends are run by different kernels (or hosts).
   bool crosses_kernels() const { return reader_kernel_ != nullptr; }
+
+  /// Makes this one end of a channel between hosts, the end run by `local`: the
+  /// writing end if `writes_here`, else the reading end (csp/remote.hpp). Set before
+  /// the end is used; `r` must outlive the channel's use.
+  void set_remote(Remote* r, Kernel& local, bool writes_here) {
+    remote_ = r;
+    writes_here_ = writes_here;
+    writer_kernel_ = reader_kernel_ = &local;
+    slow_ = true;
+  }
+  Remote* remote() const { return remote_; }
+  /// Whether this host has the writing end of a channel between hosts.
+  bool writes_here() const { return writes_here_; }
+  // The transport's entry points, called from its own threads (csp/remote.hpp).
+  /// The reader's host: a message has come; it arrives `modelled_ns` from now.
+  void remote_arrival(std::span<const std::uint8_t> bytes, Time modelled_ns);
+  /// The writer's host: the reader took the message; the writer resumes `modelled_ns` from now.
+  void remote_acknowledged(Time modelled_ns);
+  /// Either host: the other host poisoned the channel (or, to the writer's host, the
+  /// reader's host has decided the fate of the write in flight).
+  void remote_poisoned();
 
   /// Poisons the channel: every waiting party and every later operation gets Poisoned.
   void poison();
@@ -147,6 +173,9 @@ class ChannelCore {
   void check_reader_end_slow(const ProcessState& p);
   int writer_direction_slow(const ProcessState& p);
   void acknowledge();
+  // Between hosts, on the reader's host's kernel: poisons, drops a message not yet
+  // taken, and tells the writer's host.
+  void decide_remote_poison();
   // A message that arrives on a poisoned channel is dropped and its write fails.
   void drop_poisoned_arrival();
   Kernel& kernel_of(const ProcessState& p) const { return p.processor_->kernel(); }
@@ -169,6 +198,9 @@ class ChannelCore {
   int writer_dir_ = -1;                        // writer_checked_'s direction
   MessageBytes bytes_;
   std::uint64_t flow_id_ = 0;
+  Remote* remote_ = nullptr;   // between hosts: the transport
+  bool writes_here_ = false;   // between hosts: this host has the writing end
+  std::uint64_t remote_seq_ = 0;
 
   struct AckEvent final : Event {
     ChannelCore* ch = nullptr;
@@ -398,6 +430,10 @@ void Channel<T>::send(ProcessState& p, const T& v) {
   Time start = k.now();
   const Time arrival = link_ ? link_->send(d, k.now(), bytes_.size(), &start) : k.now();
   dir_ = d;
+  if (remote_) {
+    remote_->send(bytes_.bytes(), arrival - k.now(), remote_seq_++);
+    return;
+  }
   if (crosses_kernels()) {
     // bytes_ and dir_ are not touched again on this side until the acknowledgement
     // comes back: the post's lock orders them for the reader's thread.

@@ -86,3 +86,15 @@ add_test(NAME "topology/every invalid mutation of yale_juggler.toml is refused i
           ${PROJECT_SOURCE_DIR}/topology/yale_juggler.toml ${CMAKE_CURRENT_BINARY_DIR}/mutations)
 set_tests_properties("topology/every broken file of the corpus gives its one line, from topo and from run"
   "topology/every invalid mutation of yale_juggler.toml is refused in one line naming the file" PROPERTIES TIMEOUT 120)
+
+# Channels between OS processes over Cyclone DDS (issue 11), when it was built: loopback
+# only, each case in a domain of its own; RESOURCE_LOCK keeps them off each other's ports.
+if(TARGET csp_dds)
+  add_executable(dds_peer dds/peer.cpp)
+  target_link_libraries(dds_peer PRIVATE csp_dds)
+  add_executable(dds_tests main.cpp dds/remote_test.cpp)
+  target_link_libraries(dds_tests PRIVATE doctest::doctest Threads::Threads)
+  target_compile_definitions(dds_tests PRIVATE DDS_PEER="$<TARGET_FILE:dds_peer>")
+  add_dependencies(dds_tests dds_peer)
+  doctest_discover_tests(dds_tests TEST_PREFIX "dds/" PROPERTIES RESOURCE_LOCK dds)
+endif()

@@ -1,0 +1,519 @@
+// csp/dds/host.cpp: a host's DDS participant, its streams to the peers, and the start.
+#include "csp/dds/host.hpp"
+
+#include <dds/dds.h>
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <cctype>
+#include <span>
+#include <condition_variable>
+#include <cstring>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <set>
+#include <thread>
+
+#include "frame.h"
+
+namespace csp::dds {
+
+namespace {
+
+enum class Kind : std::uint8_t { data = 1, ack, poison, hello, ping, pong, ready, start, stop, bye };
+
+std::int64_t system_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+[[noreturn]] void refuse(const std::string& what, dds_return_t rc) {
+  throw std::runtime_error(fmt::format("Cyclone DDS: {}: {}", what, dds_strretcode(-rc)));
+}
+dds_entity_t check(dds_entity_t e, const std::string& what) {
+  if (e < 0) refuse(what, e);
+  return e;
+}
+
+std::string text(std::span<const std::uint8_t> b) { return std::string(b.begin(), b.end()); }
+
+}  // namespace
+
+std::string topic_name(const std::string& from, const std::string& to) {
+  auto clean = [](const std::string& s) {
+    std::string o;
+    for (unsigned char c : s) {
+      if (std::isalnum(c)) o += static_cast<char>(c);
+      else o += fmt::format("_{:02x}", c);
+    }
+    return o;
+  };
+  return "pp_" + clean(from) + "_" + clean(to);
+}
+
+std::string cyclone_config(const HostConfig& c) {
+  std::set<std::string> peers(c.addresses.begin(), c.addresses.end());
+  int max_index = 0;
+  for (int p : c.participants) max_index = std::max(max_index, p);
+  std::string peer_list;
+  for (const auto& a : peers) peer_list += fmt::format(R"(<Peer Address="{}"/>)", a);
+  const std::string iface = c.interface.empty() ? fmt::format(R"(address="{}")", c.addresses[c.self])
+                                                : fmt::format(R"(name="{}")", c.interface);
+  // Unicast only, on this host's address: nothing is sent to a multicast group, and
+  // discovery goes to the listed peers' ports for participant indices 0..max.
+  return fmt::format(
+      R"(<CycloneDDS xmlns="https://cdds.io/config"><Domain Id="any">)"
+      R"(<General><Interfaces><NetworkInterface {}/></Interfaces>)"
+      R"(<AllowMulticast>false</AllowMulticast><EnableMulticastLoopback>false</EnableMulticastLoopback></General>)"
+      R"(<Discovery><ParticipantIndex>{}</ParticipantIndex><MaxAutoParticipantIndex>{}</MaxAutoParticipantIndex>)"
+      R"(<Peers>{}</Peers><LeaseDuration>{}ms</LeaseDuration></Discovery>)"
+      R"(<SharedMemory><Enable>false</Enable></SharedMemory>)"
+      R"(</Domain></CycloneDDS>)",
+      iface, c.participants[c.self], max_index + 1, peer_list, std::max<Time>(1, c.lease_ns / 1'000'000));
+}
+
+namespace {
+
+/// One channel's far end.
+struct Crossing final : Remote {
+  Host::Impl* host;
+  std::uint32_t id;
+  std::size_t peer;
+  ChannelCore* channel;
+  Crossing(Host::Impl* h, std::uint32_t i, std::size_t p, ChannelCore* c) : host(h), id(i), peer(p), channel(c) {}
+  void send(std::span<const std::uint8_t> bytes, Time modelled_ns, std::uint64_t seq) override;
+  void acknowledge(Time modelled_ns, std::uint64_t seq) override;
+  void poison() override;
+};
+
+struct ReaderContext {
+  Host::Impl* host;
+  std::size_t peer;
+};
+
+}  // namespace
+
+struct Host::Impl {
+  HostConfig config;
+  dds_entity_t domain = 0, participant = 0;
+  std::vector<dds_entity_t> writers, readers;  // by peer index (self: 0)
+  std::vector<std::unique_ptr<ReaderContext>> contexts;
+  std::map<std::uint32_t, std::unique_ptr<Crossing>> crossings;
+  std::atomic<std::uint64_t> host_seq{0};
+
+  // The start's and the stop's state, by peer; guarded by mutex.
+  mutable std::mutex mutex;
+  std::condition_variable cv;
+  struct Peer {
+    bool hello = false;             // its HELLO has come
+    bool has_ours = false;          // it says it has ours
+    std::string fingerprint;
+    bool ready = false;             // leader: its READY has come
+    std::int64_t offset_ns = 0;     // leader minus it (leader: from its READY)
+    std::int64_t uncertainty_ns = 0;
+    bool alive_seen = false, bye = false, lost = false;
+  };
+  std::vector<Peer> peers;
+  std::vector<std::array<std::int64_t, 3>> pongs;  // t1, t2, t3 of this host's pings
+  std::optional<std::int64_t> epoch_sys;           // the leader's clock
+  std::vector<std::int64_t> offsets, uncertainties;  // every host's: leader minus it
+  std::vector<std::string> lost_order;
+  std::map<std::uint32_t, std::vector<float>> latency_us;  // DATA frames received, by channel
+
+  void write(std::size_t peer, Kind kind, std::uint32_t channel, std::uint64_t seq, std::int64_t modelled,
+             std::int64_t aux, std::span<const std::uint8_t> payload = {}) {
+    patchpanel_Frame f{};
+    f.channel = channel;
+    f.kind = static_cast<std::uint8_t>(kind);
+    f.seq = seq;
+    f.sent_ns = system_ns();
+    f.modelled_ns = modelled;
+    f.aux = aux;
+    f.payload._buffer = const_cast<std::uint8_t*>(payload.data());
+    f.payload._length = f.payload._maximum = static_cast<std::uint32_t>(payload.size());
+    f.payload._release = false;
+    if (const dds_return_t rc = dds_write(writers[peer], &f); rc < 0) {
+      refuse(fmt::format("writing to host '{}'", config.hosts[peer]), rc);
+    }
+  }
+  void write_host(std::size_t peer, Kind kind, std::int64_t aux, std::int64_t modelled = 0,
+                  std::span<const std::uint8_t> payload = {}) {
+    write(peer, kind, 0, ++host_seq, modelled, aux, payload);
+  }
+
+  void receive(std::size_t peer, const patchpanel_Frame& f);
+  void liveliness(std::size_t peer, const dds_liveliness_changed_status_t& st);
+  std::function<void(const std::string&)>* on_stop = nullptr;
+  std::function<void(const std::string&)>* on_lost = nullptr;
+};
+
+namespace {
+
+void Crossing::send(std::span<const std::uint8_t> bytes, Time modelled_ns, std::uint64_t seq) {
+  host->write(peer, Kind::data, id, seq, modelled_ns, 0, bytes);
+}
+void Crossing::acknowledge(Time modelled_ns, std::uint64_t seq) { host->write(peer, Kind::ack, id, seq, modelled_ns, 0); }
+void Crossing::poison() { host->write(peer, Kind::poison, id, 0, 0, 0); }
+
+void on_data(dds_entity_t reader, void* arg) {
+  auto* ctx = static_cast<ReaderContext*>(arg);
+  constexpr int kBatch = 32;
+  for (;;) {
+    void* samples[kBatch] = {};
+    dds_sample_info_t infos[kBatch];
+    const dds_return_t n = dds_take(reader, samples, infos, kBatch, kBatch);
+    if (n <= 0) break;
+    for (dds_return_t i = 0; i < n; ++i) {
+      if (infos[i].valid_data) ctx->host->receive(ctx->peer, *static_cast<const patchpanel_Frame*>(samples[i]));
+    }
+    dds_return_loan(reader, samples, n);
+    if (n < kBatch) break;
+  }
+}
+
+void on_liveliness(dds_entity_t reader, const dds_liveliness_changed_status_t st, void* arg) {
+  (void)reader;
+  auto* ctx = static_cast<ReaderContext*>(arg);
+  ctx->host->liveliness(ctx->peer, st);
+}
+
+}  // namespace
+
+void Host::Impl::receive(std::size_t peer, const patchpanel_Frame& f) {
+  const std::span<const std::uint8_t> payload(f.payload._buffer, f.payload._length);
+  switch (static_cast<Kind>(f.kind)) {
+    case Kind::data:
+    case Kind::ack:
+    case Kind::poison: {
+      auto it = crossings.find(f.channel);
+      if (it == crossings.end() || it->second->peer != peer) return;  // not a channel of this host's
+      ChannelCore& ch = *it->second->channel;
+      if (f.kind == static_cast<std::uint8_t>(Kind::data)) {
+        {
+          const std::lock_guard lock(mutex);
+          // The peer's clock minus this one's: offsets are the leader's minus each.
+          const std::int64_t skew = offsets.empty() ? 0 : offsets[config.self] - offsets[peer];
+          auto& v = latency_us[f.channel];
+          if (v.size() < 1'000'000) v.push_back(static_cast<float>(static_cast<double>(system_ns() - (f.sent_ns + skew)) * 1e-3));
+        }
+        ch.remote_arrival(payload, f.modelled_ns);
+      } else if (f.kind == static_cast<std::uint8_t>(Kind::ack)) {
+        ch.remote_acknowledged(f.modelled_ns);
+      } else {
+        ch.remote_poisoned();
+      }
+      return;
+    }
+    case Kind::ping:  // (to the leader) t1 back, with t2
+      write_host(peer, Kind::pong, f.aux);
+      return;
+    case Kind::stop:
+      if (on_stop && *on_stop) (*on_stop)(config.hosts[peer]);
+      return;
+    default:
+      break;
+  }
+  const std::lock_guard lock(mutex);
+  Peer& p = peers[peer];
+  switch (static_cast<Kind>(f.kind)) {
+    case Kind::hello:
+      p.hello = true;
+      p.has_ours = p.has_ours || f.aux != 0;
+      p.fingerprint = text(payload);
+      break;
+    case Kind::pong:
+      pongs.push_back({f.aux, f.sent_ns, system_ns()});
+      break;
+    case Kind::ready:
+      p.ready = true;
+      p.offset_ns = f.aux;
+      p.uncertainty_ns = f.modelled_ns;
+      if (epoch_sys) {  // it did not hear the start: again
+        const std::vector<std::int64_t> all = [&] {
+          std::vector<std::int64_t> v = offsets;
+          v.insert(v.end(), uncertainties.begin(), uncertainties.end());
+          return v;
+        }();
+        write_host(peer, Kind::start, *epoch_sys, 0,
+                   {reinterpret_cast<const std::uint8_t*>(all.data()), all.size() * sizeof(std::int64_t)});
+      }
+      break;
+    case Kind::start:
+      if (!epoch_sys && payload.size() == 2 * config.hosts.size() * sizeof(std::int64_t)) {
+        epoch_sys = f.aux;
+        const std::size_t n = config.hosts.size();
+        offsets.resize(n);
+        uncertainties.resize(n);
+        std::memcpy(offsets.data(), payload.data(), n * sizeof(std::int64_t));
+        std::memcpy(uncertainties.data(), payload.data() + n * sizeof(std::int64_t), n * sizeof(std::int64_t));
+      }
+      break;
+    case Kind::bye:
+      p.bye = true;
+      break;
+    default:
+      return;
+  }
+  cv.notify_all();
+}
+
+void Host::Impl::liveliness(std::size_t peer, const dds_liveliness_changed_status_t& st) {
+  bool lost_now = false;
+  {
+    const std::lock_guard lock(mutex);
+    Peer& p = peers[peer];
+    if (st.alive_count > 0) {
+      p.alive_seen = true;
+    } else if (p.alive_seen && !p.bye && !p.lost) {
+      p.lost = lost_now = true;
+      lost_order.push_back(config.hosts[peer]);
+    }
+  }
+  cv.notify_all();
+  if (lost_now && on_lost && *on_lost) (*on_lost)(config.hosts[peer]);
+}
+
+Host::Host(HostConfig c) : impl_(std::make_unique<Impl>()), config_(std::move(c)) {
+  Impl& m = *impl_;
+  m.config = config_;
+  m.on_stop = &on_stop;
+  m.on_lost = &on_lost;
+  const std::size_t n = config_.hosts.size();
+  m.peers.resize(n);
+  m.writers.assign(n, 0);
+  m.readers.assign(n, 0);
+  const std::string xml = cyclone_config(config_);
+  m.domain = check(dds_create_domain(static_cast<dds_domainid_t>(config_.domain), xml.c_str()),
+                   fmt::format("creating domain {} on {}", config_.domain, config_.addresses[config_.self]));
+  m.participant = check(dds_create_participant(static_cast<dds_domainid_t>(config_.domain), nullptr, nullptr),
+                        "creating the participant");
+  dds_qos_t* qos = dds_create_qos();
+  dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_SECS(10));
+  dds_qset_history(qos, DDS_HISTORY_KEEP_ALL, 0);
+  dds_qset_durability(qos, DDS_DURABILITY_VOLATILE);
+  dds_qset_liveliness(qos, DDS_LIVELINESS_AUTOMATIC, config_.lease_ns);
+  dds_qset_partition1(qos, config_.network.c_str());
+  const std::string& self = config_.hosts[config_.self];
+  for (std::size_t p = 0; p < n; ++p) {
+    if (p == config_.self) continue;
+    const std::string& peer = config_.hosts[p];
+    const dds_entity_t out = check(dds_create_topic(m.participant, &patchpanel_Frame_desc, topic_name(self, peer).c_str(), nullptr, nullptr),
+                                   "creating topic " + topic_name(self, peer));
+    const dds_entity_t in = check(dds_create_topic(m.participant, &patchpanel_Frame_desc, topic_name(peer, self).c_str(), nullptr, nullptr),
+                                  "creating topic " + topic_name(peer, self));
+    m.writers[p] = check(dds_create_writer(m.participant, out, qos, nullptr), "creating a writer to " + peer);
+    m.contexts.push_back(std::make_unique<ReaderContext>(ReaderContext{&m, p}));
+    dds_listener_t* l = dds_create_listener(m.contexts.back().get());
+    dds_lset_data_available(l, on_data);
+    dds_lset_liveliness_changed(l, on_liveliness);
+    m.readers[p] = check(dds_create_reader(m.participant, in, qos, l), "creating a reader from " + peer);
+    dds_delete_listener(l);
+  }
+  dds_delete_qos(qos);
+}
+
+Host::~Host() {
+  // Deleting the domain deletes everything in it; the listeners stop first.
+  if (impl_->domain > 0) dds_delete(impl_->domain);
+}
+
+Remote* Host::connect(std::uint32_t id, std::size_t peer, ChannelCore& ch) {
+  auto [it, fresh] = impl_->crossings.try_emplace(id, std::make_unique<Crossing>(impl_.get(), id, peer, &ch));
+  if (!fresh) throw std::logic_error(fmt::format("crossing {} connected twice", id));
+  return it->second.get();
+}
+
+std::chrono::steady_clock::time_point Host::start(std::chrono::milliseconds wait, std::chrono::milliseconds lead) {
+  Impl& m = *impl_;
+  const std::size_t n = config_.hosts.size();
+  const std::size_t self = config_.self;
+  const auto deadline = std::chrono::steady_clock::now() + wait;
+  const std::string fp = config_.fingerprint;
+  const std::span<const std::uint8_t> fp_bytes(reinterpret_cast<const std::uint8_t*>(fp.data()), fp.size());
+  auto matched = [&](std::size_t p) {
+    dds_publication_matched_status_t pub{};
+    dds_subscription_matched_status_t sub{};
+    dds_get_publication_matched_status(m.writers[p], &pub);
+    dds_get_subscription_matched_status(m.readers[p], &sub);
+    return pub.current_count > 0 && sub.current_count > 0;
+  };
+  auto missing = [&](auto&& done) {
+    std::vector<std::string> v;
+    for (std::size_t p = 0; p < n; ++p) {
+      if (p != self && !done(p)) v.push_back(config_.hosts[p]);
+    }
+    return v;
+  };
+  auto names = [](const std::vector<std::string>& v) {
+    std::string s;
+    for (const auto& x : v) s += (s.empty() ? "'" : ", '") + x + "'";
+    return s;
+  };
+  auto timed_out = [&](const std::string& what, const std::vector<std::string>& who) {
+    throw StartError(fmt::format("host{} {} {} within {} s (from host '{}')", who.size() > 1 ? "s" : "", names(who), what,
+                                 static_cast<double>(wait.count()) / 1000.0, config_.hosts[self]));
+  };
+  auto lost_check = [&] {  // under the lock
+    for (std::size_t p = 0; p < n; ++p) {
+      if (m.peers[p].lost) throw StartError(fmt::format("host '{}' was lost during the start (from host '{}')", config_.hosts[p], config_.hosts[self]));
+    }
+  };
+
+  // 1. Every peer matched, and a HELLO each way (repeated until the peer has ours).
+  for (;;) {
+    std::vector<std::size_t> to_greet;
+    {
+      std::unique_lock lock(m.mutex);
+      lost_check();
+      bool all = true;
+      for (std::size_t p = 0; p < n; ++p) {
+        if (p == self) continue;
+        const auto& peer = m.peers[p];
+        if (peer.hello && peer.fingerprint != fp) {
+          throw StartError(fmt::format("host '{}' runs a different topology ({}) than this one ({})", config_.hosts[p],
+                                       peer.fingerprint, fp));
+        }
+        if (!(peer.hello && peer.has_ours)) all = false;
+      }
+      if (all) break;
+      for (std::size_t p = 0; p < n; ++p) {
+        if (p != self && !m.peers[p].has_ours) to_greet.push_back(p);
+      }
+    }
+    if (std::chrono::steady_clock::now() > deadline) {
+      const std::vector<std::string> unseen = missing([&](std::size_t p) { return matched(p); });
+      if (!unseen.empty()) timed_out("not seen", unseen);
+      const std::lock_guard lock(m.mutex);
+      timed_out("seen but not answering", missing([&](std::size_t p) { return m.peers[p].hello && m.peers[p].has_ours; }));
+    }
+    for (std::size_t p : to_greet) {
+      if (!matched(p)) continue;
+      bool has_theirs;
+      {
+        const std::lock_guard lock(m.mutex);
+        has_theirs = m.peers[p].hello;
+      }
+      m.write_host(p, Kind::hello, has_theirs ? 1 : 0, 0, fp_bytes);
+    }
+    std::unique_lock lock(m.mutex);
+    m.cv.wait_for(lock, std::chrono::milliseconds(20));
+  }
+  // Tell the peers once more that this host has theirs (they may still wait for that).
+  for (std::size_t p = 0; p < n; ++p) {
+    if (p != self) m.write_host(p, Kind::hello, 1, 0, fp_bytes);
+  }
+
+  // 2. Clocks: every host against the leader (host 0), by 16 round trips.
+  if (self != 0) {
+    for (int i = 0; i < 16; ++i) {
+      std::unique_lock lock(m.mutex);
+      const std::size_t before = m.pongs.size();
+      lock.unlock();
+      m.write_host(0, Kind::ping, system_ns());
+      lock.lock();
+      m.cv.wait_for(lock, std::chrono::milliseconds(200), [&] { return m.pongs.size() > before || m.peers[0].lost; });
+      lost_check();
+      if (std::chrono::steady_clock::now() > deadline) timed_out("not answering the clock's round trips", {config_.hosts[0]});
+    }
+    std::int64_t offset = 0, uncertainty = 0;
+    {
+      const std::lock_guard lock(m.mutex);
+      if (m.pongs.empty()) timed_out("not answering the clock's round trips", {config_.hosts[0]});
+      const auto best = *std::min_element(m.pongs.begin(), m.pongs.end(),
+                                          [](const auto& a, const auto& b) { return a[2] - a[0] < b[2] - b[0]; });
+      offset = best[1] - (best[0] + best[2]) / 2;  // Cristian: the leader's clock minus this one's
+      uncertainty = (best[2] - best[0]) / 2;
+    }
+    // 3. READY with the offset, until the leader's START comes.
+    for (;;) {
+      m.write_host(0, Kind::ready, offset, uncertainty);
+      std::unique_lock lock(m.mutex);
+      if (m.cv.wait_for(lock, std::chrono::milliseconds(100), [&] { return m.epoch_sys.has_value() || m.peers[0].lost; })) {
+        lost_check();
+        break;
+      }
+      if (std::chrono::steady_clock::now() > deadline) timed_out("not starting the run", {config_.hosts[0]});
+    }
+  } else {
+    std::unique_lock lock(m.mutex);
+    while (!m.cv.wait_for(lock, std::chrono::milliseconds(100), [&] {
+      for (std::size_t p = 1; p < n; ++p) {
+        if (!m.peers[p].ready && !m.peers[p].lost) return false;
+      }
+      return true;
+    })) {
+      if (std::chrono::steady_clock::now() > deadline) {
+        timed_out("not ready (clock round trips unfinished)", missing([&](std::size_t p) { return m.peers[p].ready; }));
+      }
+    }
+    lost_check();
+    m.offsets.assign(n, 0);
+    m.uncertainties.assign(n, 0);
+    for (std::size_t p = 1; p < n; ++p) {
+      m.offsets[p] = m.peers[p].offset_ns;
+      m.uncertainties[p] = m.peers[p].uncertainty_ns;
+    }
+    m.epoch_sys = system_ns() + std::chrono::duration_cast<std::chrono::nanoseconds>(lead).count();
+    std::vector<std::int64_t> all = m.offsets;
+    all.insert(all.end(), m.uncertainties.begin(), m.uncertainties.end());
+    lock.unlock();
+    for (std::size_t p = 1; p < n; ++p) {
+      m.write_host(p, Kind::start, *m.epoch_sys, 0,
+                   {reinterpret_cast<const std::uint8_t*>(all.data()), all.size() * sizeof(std::int64_t)});
+    }
+  }
+  // The epoch on this host's clocks: the leader's time minus this host's offset.
+  const std::lock_guard lock(m.mutex);
+  const std::int64_t local_epoch = *m.epoch_sys - m.offsets[self];
+  return std::chrono::steady_clock::now() + std::chrono::nanoseconds(local_epoch - system_ns());
+}
+
+void Host::send_stop() {
+  for (std::size_t p = 0; p < config_.hosts.size(); ++p) {
+    if (p != config_.self) impl_->write_host(p, Kind::stop, 0);
+  }
+}
+
+void Host::send_bye() {
+  for (std::size_t p = 0; p < config_.hosts.size(); ++p) {
+    if (p != config_.self) impl_->write_host(p, Kind::bye, 0);
+  }
+}
+
+std::vector<std::string> Host::lost() const {
+  const std::lock_guard lock(impl_->mutex);
+  return impl_->lost_order;
+}
+
+std::vector<PeerClock> Host::clocks() const {
+  const std::lock_guard lock(impl_->mutex);
+  std::vector<PeerClock> v;
+  const auto& m = *impl_;
+  if (m.offsets.empty()) return v;
+  const std::size_t self = config_.self;
+  for (std::size_t p = 0; p < config_.hosts.size(); ++p) {
+    if (p == self) continue;
+    // The peer minus this host = (leader - this) - (leader - peer).
+    v.push_back({config_.hosts[p], static_cast<double>(m.offsets[self] - m.offsets[p]) * 1e-3,
+                 static_cast<double>(m.uncertainties[self] + m.uncertainties[p]) * 1e-3});
+  }
+  return v;
+}
+
+std::vector<TransportLatency> Host::transport() const {
+  const std::lock_guard lock(impl_->mutex);
+  std::vector<TransportLatency> v;
+  for (const auto& [id, samples] : impl_->latency_us) {
+    std::vector<float> s = samples;
+    std::sort(s.begin(), s.end());
+    auto pct = [&](double q) { return s.empty() ? 0.0 : static_cast<double>(s[static_cast<std::size_t>(q * static_cast<double>(s.size() - 1))]); };
+    auto it = impl_->crossings.find(id);
+    v.push_back({id, it == impl_->crossings.end() ? "" : it->second->channel->name(), s.size(), pct(0.5), pct(0.99),
+                 s.empty() ? 0.0 : static_cast<double>(s.back())});
+  }
+  return v;
+}
+
+}  // namespace csp::dds

@@ -1,0 +1,118 @@
+// csp/dds/host.hpp: one host of a distributed network, its channels to the other hosts
+// over Cyclone DDS.
+//
+// Each host is one DDS participant, in its own domain created from a configuration
+// made here (never the user's environment): unicast only, on the host's address, the
+// peers' addresses listed, the participant index fixed by the topology. Between every
+// ordered pair of hosts there is one topic ("pp_<from>_<to>") of Frames
+// (csp/dds/frame.idl), reliable, keep-all, in the partition named after the network:
+// one stream per pair, so a channel's messages, acknowledgements and poison stay in
+// order. A channel between hosts (csp/remote.hpp) sends its codec bytes as a DATA
+// frame; the reader's host posts the arrival into its kernel from Cyclone's thread, and
+// answers with an ACK frame once its reader has taken the value.
+//
+// Start: every host waits until its writers and readers are matched with every peer's,
+// they exchange HELLO with the topology's fingerprint (a different file is refused),
+// each host compares its clock with the first host's by round trips (Cristian's
+// method: the round trip of the fastest of 16), and the first host announces the epoch
+// at which all start. Stop: a STOP frame asks every peer to stop (a signal on one host
+// stops all); a BYE says a host leaves on purpose. A host that dies is noticed by DDS
+// liveliness: its writers' lease (automatic, `lease_ns`) runs out.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "csp/channel.hpp"
+#include "csp/remote.hpp"
+
+namespace csp::dds {
+
+/// What one host needs to know of the network.
+struct HostConfig {
+  std::string network;                 // the partition: keeps two networks on one LAN apart
+  std::vector<std::string> hosts;      // every host's name, in the topology's order
+  std::vector<std::string> addresses;  // every host's address (IPv4)
+  std::vector<int> participants;       // every host's Cyclone participant index
+  std::size_t self = 0;                // this host's index in `hosts`
+  std::string interface;               // this host's network interface; "" = by its address
+  int domain = 0;
+  Time lease_ns = milliseconds(50);
+  std::string fingerprint;             // the topology's (topology::fingerprint)
+};
+
+/// Bad start: a peer missing, or running another topology. One line.
+class StartError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// A peer's clock against this host's, as measured at the start.
+struct PeerClock {
+  std::string host;
+  double offset_us = 0;       // the peer's clock minus this host's
+  double uncertainty_us = 0;  // ± (half the round trips of the two measurements)
+};
+
+/// One crossing's transport latency: DATA frames, sent to received, clocks corrected.
+struct TransportLatency {
+  std::uint32_t channel = 0;
+  std::string name;
+  std::uint64_t messages = 0;
+  double p50_us = 0, p99_us = 0, max_us = 0;
+};
+
+class Host {
+ public:
+  /// Creates the domain, the participant and every topic, reader and writer; throws
+  /// std::runtime_error in one line if Cyclone refuses.
+  explicit Host(HostConfig c);
+  ~Host();
+  Host(const Host&) = delete;
+  Host& operator=(const Host&) = delete;
+
+  /// The far end of the channel `ch` (this host has one of its ends) on host `peer`;
+  /// `id` is the crossing's id, the same on both hosts. Before start().
+  Remote* connect(std::uint32_t id, std::size_t peer, ChannelCore& ch);
+
+  /// Waits (at most `wait`) for every peer: matched, the same fingerprint, clocks
+  /// compared; returns the agreed epoch on this host's steady clock, `lead` after the
+  /// first host saw everyone ready. Throws StartError naming the host at fault.
+  std::chrono::steady_clock::time_point start(std::chrono::milliseconds wait,
+                                              std::chrono::milliseconds lead = std::chrono::milliseconds(300));
+
+  /// Asks every peer to stop (this host was asked to: a signal).
+  void send_stop();
+  /// Tells every peer that this host leaves on purpose (its run is over).
+  void send_bye();
+
+  /// Called from Cyclone's threads: a peer asked to stop; a peer was lost (its lease
+  /// ran out without a BYE). Set before start().
+  std::function<void(const std::string& peer)> on_stop, on_lost;
+
+  const HostConfig& config() const { return config_; }
+  /// Peers lost so far (lease expired without a BYE), in the order noticed.
+  std::vector<std::string> lost() const;
+  /// Every peer's clock against this one, from start().
+  std::vector<PeerClock> clocks() const;
+  /// Every crossing this host reads, its transport latency so far.
+  std::vector<TransportLatency> transport() const;
+
+  struct Impl;  // host.cpp's
+
+ private:
+  std::unique_ptr<Impl> impl_;
+  HostConfig config_;
+};
+
+/// "pp_<from>_<to>" with every character but [A-Za-z0-9] written as _xx (hex).
+std::string topic_name(const std::string& from, const std::string& to);
+/// The Cyclone DDS configuration of host `self` (XML), unicast on its address only.
+std::string cyclone_config(const HostConfig& c);
+
+}  // namespace csp::dds

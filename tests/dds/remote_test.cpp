@@ -1,0 +1,104 @@
+// A channel between two OS processes over Cyclone DDS, on loopback (issue 11, test 1):
+// each case runs two dds_peer processes (tests/dds/peer.cpp), one host each, and checks
+// what both saw. Their domain ids are the test's own, their traffic stays on 127.0.0.1.
+#include <doctest/doctest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <map>
+#include <string>
+#include <thread>
+
+namespace {
+
+struct Peer {
+  int status = -1;
+  std::map<std::string, std::string> out;
+  double num(const std::string& k) const {
+    auto it = out.find(k);
+    return it == out.end() ? -1 : std::stod(it->second);
+  }
+};
+
+// Runs `dds_peer CASE ROLE DOMAIN NETWORK` and reads its key=value lines.
+Peer run_peer(const std::string& c, const char* role, int domain) {
+  const std::string cmd = std::string(DDS_PEER) + " " + c + " " + role + " " + std::to_string(domain) +
+                          " remote_test_" + std::to_string(getpid());
+  Peer p;
+  FILE* f = popen(cmd.c_str(), "r");
+  REQUIRE(f);
+  char line[256];
+  while (std::fgets(line, sizeof line, f)) {
+    std::string s(line);
+    if (!s.empty() && s.back() == '\n') s.pop_back();
+    if (auto eq = s.find('='); eq != std::string::npos) p.out[s.substr(0, eq)] = s.substr(eq + 1);
+  }
+  p.status = pclose(f);
+  return p;
+}
+
+std::pair<Peer, Peer> run_pair(const std::string& c, int domain) {
+  Peer w, r;
+  std::thread tw([&] { w = run_peer(c, "w", domain); });
+  std::thread tr([&] { r = run_peer(c, "r", domain); });
+  tw.join();
+  tr.join();
+  REQUIRE(w.status == 0);
+  REQUIRE(r.status == 0);
+  return {w, r};
+}
+
+}  // namespace
+
+TEST_CASE("between OS processes a channel delivers every value, in order") {
+  auto [w, r] = run_pair("order", 201);
+  CHECK(w.num("count") == 1000);
+  CHECK(r.num("count") == 1000);
+  CHECK(r.num("in_order") == 1);
+  CHECK(w.num("completed") == 1);
+  CHECK(r.num("completed") == 1);
+}
+
+TEST_CASE("between OS processes the writer resumes only when the reader has taken the value") {
+  auto [w, r] = run_pair("sync", 202);
+  CHECK(r.num("done_ms") >= 300);
+  // The reader takes the value at 300 ms; the writer cannot have finished before.
+  CHECK(w.num("done_ms") >= r.num("done_ms"));
+  CHECK(w.num("done_ms") < 2000);
+}
+
+TEST_CASE("between OS processes an ALT waits on a remote input beside a timeout") {
+  auto [w, r] = run_pair("alt", 203);
+  CHECK(r.num("count") == 5);
+  CHECK(r.num("in_order") == 1);
+  CHECK(r.num("timeouts") >= 10);  // 5 gaps of 50 ms, timeouts of 10 ms
+}
+
+TEST_CASE("between OS processes poison from the writer reaches the reader after every value") {
+  auto [w, r] = run_pair("poison_w", 204);
+  CHECK(w.num("count") == 5);
+  CHECK(w.num("poisoned") == 0);
+  CHECK(r.num("count") == 5);
+  CHECK(r.num("poisoned") == 1);
+}
+
+TEST_CASE("between OS processes poison from the reader fails the write it did not take") {
+  auto [w, r] = run_pair("poison_r", 205);
+  CHECK(r.num("count") == 3);
+  CHECK(w.num("count") == 3);  // three completed; the fourth failed
+  CHECK(w.num("poisoned") == 1);
+}
+
+TEST_CASE("between OS processes 100,000 messages cross with none lost or repeated") {
+  auto [w, r] = run_pair("burst", 206);
+  CHECK(w.num("count") == 100000);
+  CHECK(r.num("count") == 100000);
+  CHECK(r.num("in_order") == 1);
+}
+
+TEST_CASE("between OS processes the clocks agree within 50 us on one machine") {
+  auto [w, r] = run_pair("order", 207);
+  CHECK(std::abs(r.num("clock_offset_us")) < 50);
+  CHECK(r.num("clock_uncertainty_us") >= 0);
+}
