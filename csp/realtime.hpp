@@ -29,6 +29,10 @@ class RealtimeClock final : public Clock {
   /// Time 0 is `epoch`: clocks that share it agree on every time (one per thread).
   RealtimeClock(std::chrono::steady_clock::time_point epoch, Time late_ns);
 
+  /// Moves time 0 to `epoch`; only before the kernel runs on this clock (the clock can
+  /// be given to the kernel first, so that posts from other threads find it).
+  void set_epoch(std::chrono::steady_clock::time_point epoch) { start_ = epoch; }
+
   Time now() const override;
   Time wait_until(Time t) override;
   void wake() override;

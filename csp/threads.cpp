@@ -21,6 +21,10 @@ KernelThreads::~KernelThreads() {
   }
 }
 
+void KernelThreads::set_epoch(std::chrono::steady_clock::time_point epoch) {
+  for (auto& c : clocks_) c->set_epoch(epoch);
+}
+
 void KernelThreads::start(Time until) {
   running_.store(static_cast<int>(kernels_.size()), std::memory_order_release);
   for (Kernel* k : kernels_) {

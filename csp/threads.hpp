@@ -25,6 +25,9 @@ class KernelThreads {
   /// Gives each kernel a RealtimeClock with a common epoch (now). `late_ns` as for
   /// RealtimeClock. The kernels must outlive this object.
   explicit KernelThreads(std::vector<Kernel*> kernels, Time late_ns = microseconds(500));
+  /// Moves every clock's time 0 to `epoch` (a distributed run's agreed start,
+  /// csp/dds/host.hpp); before start().
+  void set_epoch(std::chrono::steady_clock::time_point epoch);
   ~KernelThreads();
   KernelThreads(const KernelThreads&) = delete;
   KernelThreads& operator=(const KernelThreads&) = delete;

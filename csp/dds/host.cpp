@@ -88,6 +88,17 @@ struct Crossing final : Remote {
   void poison() override;
 };
 
+// ThreadSanitizer cannot see Cyclone's own synchronisation (Debian's library is not
+// instrumented, and CI ignores the calls it makes itself: tests/dds/tsan.supp). This
+// atomic makes the hand-overs to and from its threads visible: a release after each
+// thing its threads will read (a listener's context, a crossing), an acquire as each
+// callback begins, a release as it ends, and an acquire once its threads are gone.
+std::atomic<std::uint64_t> g_handover{0};
+struct Callback {
+  Callback() { (void)g_handover.load(std::memory_order_acquire); }
+  ~Callback() { g_handover.fetch_add(1, std::memory_order_release); }
+};
+
 struct ReaderContext {
   Host::Impl* host;
   std::size_t peer;
@@ -158,6 +169,7 @@ void Crossing::acknowledge(Time modelled_ns, std::uint64_t seq) { host->write(pe
 void Crossing::poison() { host->write(peer, Kind::poison, id, 0, 0, 0); }
 
 void on_data(dds_entity_t reader, void* arg) {
+  const Callback handover;
   auto* ctx = static_cast<ReaderContext*>(arg);
   constexpr int kBatch = 32;
   for (;;) {
@@ -175,6 +187,7 @@ void on_data(dds_entity_t reader, void* arg) {
 
 void on_liveliness(dds_entity_t reader, const dds_liveliness_changed_status_t st, void* arg) {
   (void)reader;
+  const Callback handover;
   auto* ctx = static_cast<ReaderContext*>(arg);
   ctx->host->liveliness(ctx->peer, st);
 }
@@ -308,6 +321,7 @@ Host::Host(HostConfig c) : impl_(std::make_unique<Impl>()), config_(std::move(c)
     dds_listener_t* l = dds_create_listener(m.contexts.back().get());
     dds_lset_data_available(l, on_data);
     dds_lset_liveliness_changed(l, on_liveliness);
+    g_handover.fetch_add(1, std::memory_order_release);
     m.readers[p] = check(dds_create_reader(m.participant, in, qos, l), "creating a reader from " + peer);
     dds_delete_listener(l);
   }
@@ -317,11 +331,13 @@ Host::Host(HostConfig c) : impl_(std::make_unique<Impl>()), config_(std::move(c)
 Host::~Host() {
   // Deleting the domain deletes everything in it; the listeners stop first.
   if (impl_->domain > 0) dds_delete(impl_->domain);
+  (void)g_handover.load(std::memory_order_acquire);
 }
 
 Remote* Host::connect(std::uint32_t id, std::size_t peer, ChannelCore& ch) {
   auto [it, fresh] = impl_->crossings.try_emplace(id, std::make_unique<Crossing>(impl_.get(), id, peer, &ch));
   if (!fresh) throw std::logic_error(fmt::format("crossing {} connected twice", id));
+  g_handover.fetch_add(1, std::memory_order_release);
   return it->second.get();
 }
 

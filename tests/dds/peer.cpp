@@ -3,14 +3,19 @@
 //
 //   dds_peer CASE ROLE DOMAIN NETWORK
 //
+// CASE rtt is the benchmark (tools/bench-dds): 20,000 writes, each one's round trip.
+//
 // ROLE is w (host "writer", the first host) or r (host "reader"). The writer's process
 // writes std::uint64_t values on the channel, the reader's reads them, each as CASE
 // says; each prints what it saw as key=value lines on stdout, and exits 0 unless the
 // start or the run failed (one line on stderr).
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cstdint>
+#include <vector>
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 
 #include "csp/csp.hpp"
@@ -22,7 +27,10 @@ using csp::Time;
 
 namespace {
 
+constexpr std::uint64_t kRoundTrips = 20'000;
+
 struct Result {
+  std::vector<Time> round_trips;  // rtt: each write's time
   std::uint64_t count = 0;
   bool in_order = true;
   bool poisoned = false;
@@ -38,6 +46,15 @@ Process writer(const std::string& c, csp::Out<std::uint64_t> out, Result& r) {
         co_await out.write(i);
         ++r.count;
       }
+    } else if (c == "rtt") {
+      r.round_trips.reserve(kRoundTrips);
+      for (std::uint64_t i = 0; i < kRoundTrips; ++i) {
+        const Time t0 = co_await csp::now();
+        co_await out.write(i);
+        r.round_trips.push_back(co_await csp::now() - t0);
+        ++r.count;
+      }
+      r.done_ns = co_await csp::now();
     } else if (c == "sync") {
       co_await out.write(42);
       ++r.count;
@@ -83,7 +100,10 @@ Process reader(const std::string& c, csp::In<std::uint64_t> in, Result& r) {
       for (;;) {
         const std::uint64_t v = co_await in.read();
         r.in_order = r.in_order && v == r.count++;
-        if ((c == "order" && r.count == 1000) || (c == "burst" && r.count == 100'000)) break;
+        if ((c == "order" && r.count == 1000) || (c == "burst" && r.count == 100'000) ||
+            (c == "rtt" && r.count == kRoundTrips)) {
+          break;
+        }
       }
     }
   } catch (const csp::Poisoned&) {
@@ -113,14 +133,17 @@ int main(int argc, char** argv) {
     csp::Kernel k(1);
     csp::Processor& cpu = k.add_processor(writes ? "W" : "R");
     csp::Channel<std::uint64_t> ch("writer->reader");
+    csp::RealtimeClock clock(csp::microseconds(500));
+    k.set_clock(&clock);
     csp::dds::Host host(cfg);
     ch.set_remote(host.connect(1, writes ? 1 : 0, ch), k, writes);
     Result r;
-    if (writes) k.spawn(cpu, writer(c, ch.out(), r), "writer");
+    // High priority: its TIMER ticks in µs (low priority: 64 µs), for the round trips.
+    if (writes) k.spawn(cpu, writer(c, ch.out(), r).at(csp::Priority::high), "writer");
     else k.spawn(cpu, reader(c, ch.in(), r), "reader");
-    const auto epoch = host.start(std::chrono::milliseconds(10'000));
-    csp::RealtimeClock clock(epoch, csp::microseconds(500));
-    k.set_clock(&clock);
+    // The kernel had its clock before anything could post to it; time 0 is the start.
+    if (const char* spin = std::getenv("DDS_PEER_SPIN_US")) clock.set_spin(csp::microseconds(std::stoll(spin)));
+    clock.set_epoch(host.start(std::chrono::milliseconds(10'000)));
     const auto stop = k.run_until(csp::from_seconds(60));
     host.send_bye();
     for (const auto& pc : host.clocks()) {
@@ -129,6 +152,12 @@ int main(int argc, char** argv) {
     fmt::print("count={}\nin_order={}\npoisoned={}\ntimeouts={}\ndone_ms={:.1f}\nlive={}\ncompleted={}\n", r.count,
                r.in_order ? 1 : 0, r.poisoned ? 1 : 0, r.timeouts, static_cast<double>(r.done_ns) * 1e-6,
                k.live_processes(), stop == csp::Kernel::Stop::completed ? 1 : 0);
+    if (!r.round_trips.empty()) {
+      std::sort(r.round_trips.begin(), r.round_trips.end());
+      auto pct = [&](double q) { return static_cast<double>(r.round_trips[static_cast<std::size_t>(q * static_cast<double>(r.round_trips.size() - 1))]) * 1e-3; };
+      fmt::print("rtt_p50_us={:.1f}\nrtt_p99_us={:.1f}\nrtt_max_us={:.1f}\nmessages_per_s={:.0f}\n", pct(0.5), pct(0.99),
+                 pct(1.0), static_cast<double>(r.count) / (static_cast<double>(r.done_ns) * 1e-9));
+    }
     std::fflush(stdout);
     return 0;
   } catch (const std::exception& e) {
