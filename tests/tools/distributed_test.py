@@ -1,0 +1,192 @@
+#!/usr/bin/env python3
+"""The juggler on several hosts (issue 11), as a user runs it: `patchpanel launch` and
+`patchpanel node` on loopback, and the hosts in network namespaces of the test's own.
+
+usage: distributed_test.py CASE PATCHPANEL SOURCE_DIR
+Each CASE is one ctest test (tests/CMakeLists.txt); every command runs under a timeout,
+in a temporary directory of its own.
+"""
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+PATCHPANEL = SOURCE = WORK = None
+failures = []
+
+
+def fail(msg):
+    failures.append(msg)
+
+
+def hosts_file():
+    return os.path.join(SOURCE, "topology", "yale_juggler_hosts.toml")
+
+
+def run(args, timeout=60, **kw):
+    try:
+        p = subprocess.run(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=timeout, **kw)
+    except subprocess.TimeoutExpired:
+        fail(f"{' '.join(args)}: still running after {timeout} s (killed)")
+        return None, "", ""
+    return p.returncode, p.stdout.decode("utf-8", "replace"), p.stderr.decode("utf-8", "replace")
+
+
+def load(path):
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except (OSError, ValueError) as e:
+        fail(f"{path}: {e}")
+        return {}
+
+
+def node_pid(host):
+    """The pid of the `patchpanel node` of `host` that this test's launch started."""
+    out = subprocess.run(["pgrep", "-f", f"node {hosts_file()} --host {host} "], stdout=subprocess.PIPE).stdout.split()
+    return int(out[0]) if out else None
+
+
+def case_juggles():
+    """Test 2: 20 s of wall clock on three hosts: no drop, impacts and apex errors within
+    20 % of the same file run in one process (virtual time, the same 20 s)."""
+    out = os.path.join(WORK, "dist.json")
+    st, so, se = run([PATCHPANEL, "launch", hosts_file(), "--duration", "20", "--summary-json", out], timeout=90)
+    if st != 0:
+        return fail(f"launch: exit {st}: {se.strip()}")
+    d = load(out)
+    one = os.path.join(WORK, "one.json")
+    st, _, se = run([PATCHPANEL, "run", hosts_file(), "--duration", "20", "--quiet", "--summary-json", one])
+    if st != 0:
+        return fail(f"run: exit {st}: {se.strip()}")
+    o = load(one)
+    if d.get("drops") != 0:
+        fail(f"distributed: {d.get('drops')} drops")
+    for key in ("impacts", "apex_height_error_rms_m", "apex_horizontal_error_rms_m"):
+        a, b = d.get(key), o.get(key)
+        if a is None or b is None or abs(a - b) > 0.2 * abs(b) + (0.002 if key != "impacts" else 0):
+            fail(f"{key}: distributed {a}, one process {b} (more than 20 % apart)")
+    hosts = d.get("hosts", {})
+    if sorted(hosts) != ["arm", "control", "vision"]:
+        fail(f"summary's hosts: {sorted(hosts)}")
+    for name, h in hosts.items():
+        for c in h.get("clocks", []):
+            if abs(c["offset_us"]) > 50:
+                fail(f"host {name}: clock offset to {c['host']} is {c['offset_us']} us (on one machine: under 50)")
+        if h.get("lost_hosts"):
+            fail(f"host {name}: lost {h['lost_hosts']}")
+    crossings = [t for h in hosts.values() for t in h.get("transport", [])]
+    if not crossings or any(t["messages"] == 0 for t in crossings):
+        fail(f"transport latency per crossing: {crossings}")
+
+
+def kill_mid_run(victim, survivors):
+    """launch, kill -9 one host 6 s in: every survivor writes its summary with the lost
+    host, the arm's actuators go torque-off within the lease + 20 ms, launch exits 3."""
+    out = os.path.join(WORK, f"kill-{victim}.json")
+    p = subprocess.Popen([PATCHPANEL, "launch", hosts_file(), "--duration", "60", "--summary-json", out],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    time.sleep(6)
+    pid = node_pid(victim)
+    if pid is None:
+        p.kill()
+        return fail(f"no node process for host {victim}")
+    killed_ns = time.time_ns()
+    os.kill(pid, signal.SIGKILL)
+    try:
+        so, se = p.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        return fail(f"launch still running 30 s after host {victim} was killed")
+    se = se.decode()
+    if p.returncode != 3 or f"lost host '{victim}'" not in se:
+        fail(f"launch after kill -9 of {victim}: exit {p.returncode}, stderr {se!r}; expected exit 3 naming it")
+    d = load(out)
+    hosts = d.get("hosts", {})
+    for s in survivors:
+        if hosts.get(s, {}).get("lost_hosts") != [victim]:
+            fail(f"host {s}'s summary: lost_hosts {hosts.get(s, {}).get('lost_hosts')}, expected [{victim!r}]")
+    arm = hosts.get("arm")
+    if arm is not None:
+        off = arm.get("torque_off_unix_ns")
+        lease_ms = 50
+        if off is None or (off - killed_ns) * 1e-6 > lease_ms + 20:
+            fail(f"torque-off {None if off is None else (off - killed_ns) * 1e-6:.1f} ms after the kill "
+                 f"(bound: lease {lease_ms} + 20 ms)" if off else "arm: no torque_off_unix_ns in the summary")
+        if d.get("actuators_torque_off") != 3:
+            fail(f"actuators torque-off: {d.get('actuators_torque_off')}")
+
+
+def case_kill_vision():
+    """Test 3a: kill -9 of the vision host."""
+    kill_mid_run("vision", ["control", "arm"])
+
+
+def case_kill_plant():
+    """Test 3b: kill -9 of the plant's host (arm): the others end cleanly."""
+    kill_mid_run("arm", ["vision", "control"])
+
+
+def write(name, text):
+    path = os.path.join(WORK, name)
+    with open(path, "w") as f:
+        f.write(text)
+    return path
+
+
+def hosts_variant(old, new):
+    with open(hosts_file()) as f:
+        text = f.read()
+    if old not in text:
+        fail(f"yale_juggler_hosts.toml no longer holds {old!r}: the test needs updating")
+    return text.replace(old, new, 1)
+
+
+def case_bad_input():
+    """Test 5: bad input is one line, exit 2."""
+    def expect(args, line, timeout=30):
+        st, _, se = run([PATCHPANEL, *args], timeout=timeout)
+        if st != 2 or se != line + "\n":
+            fail(f"patchpanel {' '.join(args)}: exit {st}, stderr {se!r}; expected exit 2 and {line!r}")
+    f = hosts_file()
+    expect(["node", f, "--host", "nowhere"],
+           f"patchpanel: --host nowhere: not a host of {f}; hosts: vision, control, arm")
+    expect(["node", os.path.join(SOURCE, "topology", "yale_juggler.toml"), "--host", "local"],
+           f"patchpanel: --host local: {os.path.join(SOURCE, 'topology', 'yale_juggler.toml')} declares no hosts ([[host]]): "
+           "it runs in one process (patchpanel run)")
+    expect(["node", f, "--host", "vision", "--address", "mars=10.0.0.1"],
+           "patchpanel: --address mars=10.0.0.1: unknown host 'mars'; known: vision, control, arm")
+    # A host missing: one line naming it after --wait.
+    st, _, se = run([PATCHPANEL, "node", f, "--host", "vision", "--wait", "2", "--duration", "1"], timeout=30)
+    if st != 2 or not se.startswith("patchpanel: host") or "not seen within 2 s" not in se or se.count("\n") != 1:
+        fail(f"node with no peers: exit {st}, stderr {se!r}; expected exit 2 and one line naming the hosts not seen")
+    # A mismatched topology on one host.
+    other = write("other.toml", hosts_variant('rate_hz = 400', 'rate_hz = 401'))
+    a = subprocess.Popen([PATCHPANEL, "node", other, "--host", "vision", "--wait", "5", "--duration", "2"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    st, _, se = run([PATCHPANEL, "node", f, "--host", "control", "--wait", "5", "--duration", "2"], timeout=30)
+    a.kill()
+    a.wait()
+    if st != 2 or "runs a different topology" not in se or se.count("\n") != 1:
+        fail(f"mismatched topology: exit {st}, stderr {se!r}")
+
+
+def main():
+    global PATCHPANEL, SOURCE, WORK
+    case, PATCHPANEL, SOURCE = sys.argv[1], sys.argv[2], sys.argv[3]
+    WORK = tempfile.mkdtemp(prefix=f"pp-{case}-")
+    try:
+        globals()["case_" + case]()
+    finally:
+        shutil.rmtree(WORK, ignore_errors=True)
+    for f in failures:
+        print("FAIL:", f)
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
