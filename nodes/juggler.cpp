@@ -29,10 +29,10 @@ double now_s(csp::Time t) { return csp::seconds(t); }
 ///       board of its camera, alternately, one field time (1/60 s) after its exposure
 ///   out joint0..2: JointSample, the encoders, every millisecond
 ///   in  torque0..2: TorqueCommand, the motors' currents
+/// Records the ground truth in `rec`: impacts, apexes, drops, the trajectory and, when a
+/// log is asked for, the plant's part of every log row.
 Process plant_process(std::vector<Out<FieldScene>> fields, std::vector<Out<JointSample>> joints,
-                      std::vector<In<TorqueCommand>> torques, JugglerRun* run) {
-  const Scenario& sc = run->scenario;
-  Recorder& rec = run->recorder;
+                      std::vector<In<TorqueCommand>> torques, const Scenario& sc, PlantRecord& rec) {
   sim::Plant plant(sc.plant);
   const sim::BallState serve{sc.ball_start_m, sc.ball_velocity_m_s};
   plant.reset({sc.home_q, Joints::Zero()}, serve);
@@ -66,7 +66,7 @@ Process plant_process(std::vector<Out<FieldScene>> fields, std::vector<Out<Joint
     plant.advance_to(now_s(now), torque);
     std::unique_lock lock(rec.mutex);
     for (; seen_impacts < plant.impacts().size(); ++seen_impacts) {
-      rec.impacts.push_back(plant.impacts()[seen_impacts]);
+      ++rec.impacts;
       ++rec.run_impacts;
       rec.longest_run_impacts = std::max(rec.longest_run_impacts, rec.run_impacts);
       rising = true;
@@ -74,7 +74,7 @@ Process plant_process(std::vector<Out<FieldScene>> fields, std::vector<Out<Joint
     const sim::BallState& ball = plant.ball();
     if (rising && ball.v.z() <= 0) {  // the apex after an impact
       rising = false;
-      rec.apexes.push_back({now_s(now), ball.p, rec.impacts.size() - 1, rec.run_impacts > 20});
+      rec.apexes.push_back({now_s(now), ball.p, rec.impacts - 1, rec.run_impacts > 20});
     }
     if (!serve_at && plant.dropped()) {
       ++rec.drops;
@@ -109,18 +109,9 @@ Process plant_process(std::vector<Out<FieldScene>> fields, std::vector<Out<Joint
       const std::lock_guard relock(rec.mutex);
       if (now_s(now) <= rec.trajectory_until_s && tick % (10 * kMs) == 0) rec.trajectory.emplace_back(now_s(now), ball.p);
       rec.last_t_s = now_s(now);
-      if (rec.log_line && now_s(now) >= next_log) {
+      if (rec.log && now_s(now) >= next_log) {
         next_log += rec.log_period_s;
-        const auto& e = rec.last_estimate;
-        const ControlLog* c = rec.controls.empty() ? nullptr : &rec.controls.back();
-        const auto& a = plant.arm();
-        const auto& tau = plant.applied_torque();
-        rec.log_line(fmt::format("{:.4f},{:.5f},{:.5f},{:.5f},{},{},{},{:.5f},{:.5f},{:.5f},{},{},{},{:.4f},{:.4f},{:.4f},{}",
-                                 now_s(now), ball.p.x(), ball.p.y(), ball.p.z(),
-                                 e ? fmt::format("{:.5f}", e->p[0]) : "", e ? fmt::format("{:.5f}", e->p[1]) : "",
-                                 e ? fmt::format("{:.5f}", e->p[2]) : "", a.q[0], a.q[1], a.q[2],
-                                 c ? fmt::format("{:.5f}", c->q_ref[0]) : "", c ? fmt::format("{:.5f}", c->q_ref[1]) : "",
-                                 c ? fmt::format("{:.5f}", c->q_ref[2]) : "", tau[0], tau[1], tau[2], rec.impacts.size()));
+        rec.rows.push_back({now, to_array(ball.p), to_array(plant.arm().q), to_array(plant.applied_torque()), rec.impacts});
       }
     }
   }
@@ -307,17 +298,15 @@ Process model_based(In<Reference> reference, In<ArmSample> arm, Out<Feedforward>
 ///   in  reference: Reference; in feedforward: Feedforward; in joint0..2: JointSample
 ///   out torque0..2: TorqueCommand, to the actuators; out arm: ArmSample, to 11;
 ///   out log: ControlLog, towards the user interface (every 10 ms)
+/// Records its lateness at each wake-up in `rec`.
 Process feedback(In<Reference> reference, In<Feedforward> feedforward, std::vector<In<JointSample>> joints,
                  std::vector<Out<TorqueCommand>> torques, Out<ArmSample> arm, Out<ControlLog> log, FeedbackGains gains,
-                 Joints home, Recorder* rec) {
+                 Joints home, FeedbackRecord& rec) {
   int count = 0;
   for (csp::Time next = co_await csp::now();; next += kMs) {
     co_await csp::sleep_until(next);
     const float late_us = static_cast<float>(csp::seconds(co_await csp::now() - next) * 1e6);
-    {
-      const std::lock_guard lock(rec->mutex);
-      if (rec->loop_lateness_us.size() < 10'000'000) rec->loop_lateness_us.push_back(late_us);
-    }
+    if (rec.loop_lateness_us.size() < 10'000'000) rec.loop_lateness_us.push_back(late_us);
     // Every input holds the newest value ("latest" buffers, §4.4): reads do not wait
     // once a first value has come.
     Joints q, qd;
@@ -348,8 +337,9 @@ Process feedback(In<Reference> reference, In<Feedforward> feedforward, std::vect
 /// turns the torque off when commands stop for `watchdog_ms`.
 ///   in  command: TorqueCommand, from 10; in sensor: JointSample, from the encoder
 ///   out state  : JointSample, to 10;     out motor: TorqueCommand, to the motor
+/// Records its interlock trips and whether it went torque-off on the stop line in `rec`.
 Process actuator(In<TorqueCommand> command, In<JointSample> sensor, Out<JointSample> state, Out<TorqueCommand> motor,
-                 int joint, double watchdog_ms, JugglerRun* run) {
+                 int joint, double watchdog_ms, JugglerRun* run, ActuatorRecord& rec) {
   const sim::ArmParams& arm = run->scenario.plant.arm;
   const double limit = arm.torque_limit_Nm[joint];
   bool tripped = false;
@@ -363,18 +353,14 @@ Process actuator(In<TorqueCommand> command, In<JointSample> sensor, Out<JointSam
     // torque-off and stays so, still reporting its joint.
     if (!off && run->emergency_stop.load(std::memory_order_acquire)) {
       off = true;
-      const std::lock_guard lock(run->recorder.mutex);
-      ++run->recorder.actuators_off;
+      rec.torque_off = true;
     }
     const csp::Time now = co_await csp::now();
     double tau = off ? 0.0 : std::clamp(cmd.tau, -limit, limit);
     if (now_s(now) - cmd.t_s > watchdog_ms * 1e-3) tau = 0;  // watchdog: commands have stopped
     if ((s.q >= arm.joint_max_rad[joint] && tau > 0) || (s.q <= arm.joint_min_rad[joint] && tau < 0)) tau = 0;
     if (std::abs(s.qd) > arm.velocity_limit_rad_s[joint]) {
-      if (!tripped) {
-        const std::lock_guard lock(run->recorder.mutex);
-        ++run->recorder.interlock_trips;
-      }
+      if (!tripped) ++rec.interlock_trips;
       tripped = true;
     } else if (std::abs(s.qd) < 0.8 * arm.velocity_limit_rad_s[joint]) {
       tripped = false;
@@ -385,23 +371,28 @@ Process actuator(In<TorqueCommand> command, In<JointSample> sensor, Out<JointSam
   }
 }
 
+// The logger's receiving loop (see logger()).
+Process log_receipts(In<ControlLog> control, In<BallEstimate> estimate, LoggerRecord& rec) {
+  for (;;) {
+    std::optional<ControlLog> c;
+    std::optional<BallEstimate> e;
+    co_await csp::alt(csp::on(control, [&](ControlLog x) { c = x; }), csp::on(estimate, [&](BallEstimate x) { e = x; }));
+    if (e) ++rec.estimates;
+    if (!rec.log) continue;
+    const csp::Time t = co_await csp::now();
+    if (c) rec.control_q_ref.push_back({t, c->q_ref});
+    if (e) rec.estimate_p.push_back({t, e->p});
+  }
+}
+
 /// The logger on the user-interface node: what the network reports of itself.
 ///   in control : ControlLog, from 10 via 12; in estimate: BallEstimate, from 00
-Process logger(In<ControlLog> control, In<BallEstimate> estimate, JugglerRun* run) {
-  Recorder& rec = run->recorder;
-  for (;;) {
-    co_await csp::alt(csp::on(control,
-                              [&](ControlLog c) {
-                                const std::lock_guard lock(rec.mutex);
-                                if (rec.controls.size() >= 2) rec.controls.erase(rec.controls.begin());
-                                rec.controls.push_back(c);
-                              }),
-                      csp::on(estimate, [&](BallEstimate e) {
-                        const std::lock_guard lock(rec.mutex);
-                        rec.last_estimate = e;
-                        ++rec.estimates;
-                      }));
-  }
+/// Records in `rec` how many estimates came and, when a log is asked for, each
+/// estimate's position and each control log's q_d with its own time of receipt. It
+/// receives at high priority, whatever its own: there the T800's TIMER reads to the
+/// microsecond (at low priority to 64 µs), so a receipt is stamped when it happened.
+Process logger(In<ControlLog> control, In<BallEstimate> estimate, LoggerRecord& rec) {
+  co_await csp::par(log_receipts(control, estimate, rec).at(csp::Priority::high));
 }
 
 }  // namespace
@@ -421,6 +412,19 @@ void register_juggler(topology::Registry& r) {
   const auto* torque = &r.message<TorqueCommand>("TorqueCommand");
   const auto* clog = &r.message<ControlLog>("ControlLog");
   auto run_of = [](Context& c) { return static_cast<JugglerRun*>(c.user()); };
+  // Each process's own record, made as the process is built (one thread, before the run).
+  auto plant_record = [=](Context& c) -> PlantRecord& {
+    Records& rs = run_of(c)->records;
+    PlantRecord& rec = rs.plants[c.spec().name];
+    rec.log = rs.log;
+    return rec;
+  };
+  auto logger_record = [=](Context& c) -> LoggerRecord& {
+    Records& rs = run_of(c)->records;
+    LoggerRecord& rec = rs.loggers[c.spec().name];
+    rec.log = rs.log;
+    return rec;
+  };
   // The scenario is checked with the rest of the file, before anything is built.
   r.set_scenario_check([](const topology::Topology& t) { scenario_from(t, 1); });
 
@@ -433,7 +437,7 @@ void register_juggler(topology::Registry& r) {
                                  c.out<FieldScene>("field_r1")},
                                 {c.out<JointSample>("joint0"), c.out<JointSample>("joint1"), c.out<JointSample>("joint2")},
                                 {c.in<TorqueCommand>("torque0"), c.in<TorqueCommand>("torque1"), c.in<TorqueCommand>("torque2")},
-                                run_of(c));
+                                run_of(c)->scenario, plant_record(c));
          }});
   r.add({"pixel_processor", "a CYCLOPS memory board: windowed first-moment centroid of every other field",
          {{"field", true, field}, {"hint_in", true, centroid}, {"hint_out", false, centroid}, {"centroid", false, centroid}},
@@ -502,7 +506,8 @@ void register_juggler(topology::Registry& r) {
            return feedback(c.in<Reference>("reference"), c.in<Feedforward>("feedforward"),
                            {c.in<JointSample>("joint0"), c.in<JointSample>("joint1"), c.in<JointSample>("joint2")},
                            {c.out<TorqueCommand>("torque0"), c.out<TorqueCommand>("torque1"), c.out<TorqueCommand>("torque2")},
-                           c.out<ArmSample>("arm"), c.out<ControlLog>("log"), g, sc.home_q, &run_of(c)->recorder);
+                           c.out<ArmSample>("arm"), c.out<ControlLog>("log"), g, sc.home_q,
+                           run_of(c)->records.feedback[c.spec().name]);
          },
          {ParamDecl::number("omega_rad_s", 1, 1000), ParamDecl::number("zeta", 0, 10)}});
   r.add({"actuator", "one joint's actuator node with its safety interlocks (§4.5)",
@@ -510,11 +515,11 @@ void register_juggler(topology::Registry& r) {
          [=](Context& c) {
            return actuator(c.in<TorqueCommand>("command"), c.in<JointSample>("sensor"), c.out<JointSample>("state"),
                            c.out<TorqueCommand>("motor"), static_cast<int>(c.integer("joint", 0)),
-                           c.number("watchdog_ms", 5), run_of(c));
+                           c.number("watchdog_ms", 5), run_of(c), run_of(c)->records.actuators[c.spec().name]);
          },
          {ParamDecl::integer("joint", 0, 2), ParamDecl::number("watchdog_ms", 1, 1000)}});
   r.add({"logger", "the user interface's logger", {{"control", true, clog}, {"estimate", true, est}},
-         [=](Context& c) { return logger(c.in<ControlLog>("control"), c.in<BallEstimate>("estimate"), run_of(c)); }});
+         [=](Context& c) { return logger(c.in<ControlLog>("control"), c.in<BallEstimate>("estimate"), logger_record(c)); }});
 }
 
 }  // namespace nodes

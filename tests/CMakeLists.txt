@@ -66,7 +66,10 @@ set(patchpanel_cases
   "outputs_first:an output that cannot be opened is refused before the run, exit status 2"
   "full_disk:a failed write at the end is exit status 1 in one line, the other outputs written"
   "one_line:a message is one line whatever the names hold, and /dev/zero is read only up to 64 MiB"
-  "sigint_while_loading:SIGINT or SIGTERM while the topology loads ends run, trials or topo in one line, exit status 130, and trials between trials")
+  "sigint_while_loading:SIGINT or SIGTERM while the topology loads ends run, trials or topo in one line, exit status 130, and trials between trials"
+  "record_then_merge:run --record then merge gives byte for byte the summary, log and figure run gives, and the same seed the same record"
+  "split_by_process:a host record split in two by process merges to the same log, figure and summary as the whole"
+  "bad_merge:merge refuses in one line records that are not host records or do not fit together, two plants or none")
 foreach(c IN LISTS patchpanel_cases)
   string(REPLACE ":" ";" parts "${c}")
   list(GET parts 0 id)

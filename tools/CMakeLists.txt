@@ -4,7 +4,7 @@ target_link_libraries(demos PUBLIC csp)
 
 find_package(nlohmann_json 3 REQUIRED)
 find_package(PNG REQUIRED)
-add_executable(patchpanel patchpanel.cpp juggle.cpp options.cpp)
+add_executable(patchpanel patchpanel.cpp juggle.cpp host_record.cpp options.cpp output.cpp report.cpp)
 target_link_libraries(patchpanel PRIVATE demos nodes CLI11::CLI11 nlohmann_json::nlohmann_json PNG::PNG)
 
 if(benchmark_FOUND)

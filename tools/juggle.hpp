@@ -28,6 +28,7 @@ struct RunOptions {
   std::string log_path;
   std::string summary_path;
   std::string figure_path;
+  std::string record_path;  // this host's record (tools/host_record.hpp)
   bool progress = true;
   bool predictor_off = false;
   double spin_us = 0;        // real time: watch for a message this long before sleeping
@@ -54,6 +55,17 @@ int trials(const TrialOptions& o);
 /// could not be written at the end (the others are still written), 2 for bad input
 /// found before the run, 130 if SIGINT or SIGTERM came before the run started.
 int run(const RunOptions& o);
+
+/// `patchpanel merge`: the outputs of a run from its host records.
+struct MergeOptions {
+  std::vector<std::string> records;
+  std::string summary_path, log_path, figure_path;
+};
+
+/// Merges the host records (`run --record`) into the outputs asked for, as `run` makes
+/// them; returns 0, 1 if an output could not be written, 2 (UsageError) for records that
+/// are not host records or do not fit together.
+int merge(const MergeOptions& o);
 
 /// Validates a topology and prints its summary (and DOT to `dot_path` if given); 130
 /// if SIGINT or SIGTERM came while it loaded.

@@ -51,6 +51,7 @@ int main(int argc, char** argv) {
   run->add_option("--summary-json", ro.summary_path, "write the run's statistics as JSON");
   run->add_option("--figure", ro.figure_path, "write the paper's Figure 2 (trajectory projections) as PNG")
       ->check(tools::ending_in(".png", "PNG"));
+  run->add_option("--record", ro.record_path, "write this host's record of the run as JSON (for 'patchpanel merge')");
   run->add_flag("--no-predictor", ro.predictor_off, "switch the predictor off (the observer's estimate is used as if current)");
   std::vector<std::string> impulses;
   run->add_option("--impulse", impulses, "push the ball at a time: T,DVX,DVY,DVZ (s, m/s); repeatable")->check(tools::impulse());
@@ -68,6 +69,13 @@ int main(int argc, char** argv) {
   trials->add_option("--z-max", to.z_max_m, "highest start height, m")->check(tools::number_in(0.1, 2.0));
   trials->add_option("--v-xy", to.v_xy_m_s, "initial horizontal speed within ± this, m/s")->check(tools::number_in(0.0, 2.0));
   trials->add_option("--v-z", to.v_z_m_s, "initial vertical speed within ± this, m/s")->check(tools::number_in(0.0, 5.0));
+
+  tools::MergeOptions mo;
+  auto* merge = app.add_subcommand("merge", "make a run's summary, log and figure from its host records (run --record)");
+  merge->add_option("records", mo.records, "host record files, one per host")->required()->check(CLI::ExistingFile);
+  merge->add_option("--summary-json", mo.summary_path, "write the run's statistics as JSON");
+  merge->add_option("--log", mo.log_path, "write the CSV log (the records' runs were given --log)");
+  merge->add_option("--figure", mo.figure_path, "write the paper's Figure 2 as PNG")->check(tools::ending_in(".png", "PNG"));
 
   std::string topo_path, dot_path;
   auto* topo = app.add_subcommand("topo", "validate a topology file and print its summary");
@@ -98,6 +106,7 @@ int main(int argc, char** argv) {
         return tools::trials(to);
       }
       if (*topo) return tools::topo(topo_path, dot_path);
+      if (*merge) return tools::merge(mo);
       if (*ct) {
         if (!trace.empty()) tools::check_writable(trace, "--trace");  // before the ring runs
         const auto r = demos::run_commstime(loops, par_delta ? demos::Delta::par : demos::Delta::seq, trace);

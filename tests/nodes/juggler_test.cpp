@@ -42,16 +42,16 @@ TEST_CASE("the Figure 4 network loads: every T800 within its four links") {
 TEST_CASE("a short closed-loop run keeps juggling near its target apex") {
   Juggle j;
   j.k.run_until(csp::from_seconds(20));
-  const nodes::Recorder& r = j.run->recorder;
-  MESSAGE("impacts: ", r.impacts.size(), ", drops: ", r.drops);
+  const nodes::PlantRecord& r = *j.run->records.plant();
+  MESSAGE("impacts: ", r.impacts, ", drops: ", r.drops);
   CHECK(r.drops == 0);
-  CHECK(r.impacts.size() >= 25);  // a 0.6 m juggle bounces every 0.7 s
+  CHECK(r.impacts >= 25);  // a 0.6 m juggle bounces every 0.7 s
   double worst = 0;
   for (const auto& a : r.apexes) {
     if (a.impact >= 5) worst = std::max(worst, std::abs(a.p.z() - j.run->scenario.plant.target_apex_m.z()));
   }
   CHECK(worst < 0.05);
-  CHECK(r.estimates > 1000);  // the vision pipeline delivered ~60 estimates a second
+  CHECK(j.run->records.loggers.at("logger").estimates > 1000);  // the vision pipeline delivered ~60 estimates a second
 }
 
 TEST_CASE("on the wall clock the network juggles with every processor on a thread of its own") {
@@ -73,16 +73,16 @@ TEST_CASE("on the wall clock the network juggles with every processor on a threa
   csp::KernelThreads threads(ks);
   threads.start(csp::from_seconds(3));
   threads.join();
-  const std::lock_guard lock(run->recorder.mutex);
-  MESSAGE("impacts: ", run->recorder.impacts.size(), ", drops: ", run->recorder.drops,
-          ", estimates: ", run->recorder.estimates);
-  CHECK(run->recorder.last_t_s > 2.5);  // the plant kept up with the wall clock to the end
-  CHECK(run->recorder.estimates > 10);  // the vision pipeline, across threads, delivered
+  const nodes::PlantRecord& plant = *run->records.plant();
+  const std::uint64_t estimates = run->records.loggers.at("logger").estimates;
+  MESSAGE("impacts: ", plant.impacts, ", drops: ", plant.drops, ", estimates: ", estimates);
+  CHECK(plant.last_t_s > 2.5);  // the plant kept up with the wall clock to the end
+  CHECK(estimates > 10);        // the vision pipeline, across threads, delivered
   if (!kSanitized) {
     // On the wall clock juggling depends on keeping up: a sanitizer's 5-15x slowdown
     // makes the network late (that build checks for data races, not for juggling).
-    CHECK(run->recorder.drops == 0);
-    CHECK(run->recorder.impacts.size() >= 2);  // released at the apex: impacts at about 0.35 s and 1.75 s
-    CHECK(run->recorder.estimates > 60);
+    CHECK(plant.drops == 0);
+    CHECK(plant.impacts >= 2);  // released at the apex: impacts at about 0.35 s and 1.75 s
+    CHECK(estimates > 60);
   }
 }

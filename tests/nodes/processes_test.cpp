@@ -214,7 +214,7 @@ TEST_CASE("an actuator gives no torque past a joint limit, nor above the velocit
     rig.build(actuator_rig(12, 1e9, -1.5, 25));  // over the 20 rad/s limit
     rig.run_until(csp::milliseconds(20));
     CHECK(torque_at(0.019) == 0);
-    CHECK(rig.run->recorder.interlock_trips == 1);
+    CHECK(rig.run->records.actuators.at("act").interlock_trips == 1);
   }
 }
 

@@ -4,6 +4,8 @@
 usage: patchpanel_test.py CASE PATCHPANEL SOURCE_DIR WORK_DIR
 Each CASE is one ctest test (tests/CMakeLists.txt); every command runs under a timeout.
 """
+import copy
+import json
 import os
 import resource
 import signal
@@ -187,6 +189,127 @@ def case_sigint_while_loading():
     last = out.decode().splitlines()[-1] if out else ""
     if p.returncode != 130 or err or not last.startswith("interrupted: ") or "of 10000 trials done" not in last:
         failures.append(f"trials: SIGINT between trials: exit {p.returncode}, last line {last!r}, stderr {err!r}")
+
+
+def same_files(a, b, what):
+    for x, y in zip(a, b):
+        with open(x, "rb") as f, open(y, "rb") as g:
+            if f.read() != g.read():
+                failures.append(f"{what}: {x} and {y} differ")
+
+
+def case_record_then_merge():
+    """run --record then merge makes byte for byte the summary, log and figure that run made."""
+    status, _, err = pp("run", yale(), "--quiet", "--duration", "5", "--seed", "3", "--record", "r.json",
+                        "--summary-json", "run.json", "--log", "run.csv", "--figure", "run.png")
+    if status != 0:
+        failures.append(f"run --record: exit {status}, stderr {err!r}")
+        return
+    status, out, err = pp("merge", "r.json", "--summary-json", "merge.json", "--log", "merge.csv", "--figure", "merge.png")
+    if status != 0 or err or "log:     merge.csv" not in out:
+        failures.append(f"merge: exit {status}, stdout {out!r}, stderr {err!r}")
+    same_files(["run.json", "run.csv", "run.png"], ["merge.json", "merge.csv", "merge.png"], "run vs merge")
+    with open("run.csv") as f:
+        if len(f.readlines()) != 5001:
+            failures.append("run.csv: not a row per millisecond")
+    # The same seed gives the same record, but for the host's wall and CPU time.
+    pp("run", yale(), "--quiet", "--duration", "5", "--seed", "3", "--log", "again.csv", "--record", "again.json")
+    same_files(["run.csv"], ["again.csv"], "same seed")
+    with open("r.json") as f, open("again.json") as g:
+        a, b = json.load(f), json.load(g)
+    for r in (a, b):
+        r["host"]["wall_seconds"] = r["host"]["cpu_seconds"] = 0
+    if a != b:
+        failures.append("two runs with the same seed: records differ")
+
+
+def split(record, names):
+    """The part of a host record with the processes `names` and their processors."""
+    part = copy.deepcopy(record)
+    part["processes"] = {n: p for n, p in record["processes"].items() if n in names}
+    part["host"]["process_timing"] = {n: t for n, t in record["host"]["process_timing"].items() if n in names}
+    return part
+
+
+def case_split_by_process():
+    """A record split in two by process merges to the same summary, log and figure as the whole."""
+    status, _, err = pp("run", yale(), "--quiet", "--duration", "5", "--record", "whole.json", "--log", "whole.csv",
+                        "--figure", "whole.png", "--summary-json", "whole_summary.json")
+    if status != 0:
+        failures.append(f"run --record: exit {status}, stderr {err!r}")
+        return
+    with open("whole.json") as f:
+        whole = json.load(f)
+    world = {"world"}  # the plant and its processor, as if on a host of their own
+    a = split(whole, world)
+    b = split(whole, set(whole["processes"]) - world | (set(whole["host"]["process_timing"]) - world))
+    a["host"]["processor_load"] = {"world": whole["host"]["processor_load"]["world"]}
+    b["host"]["processor_load"] = {k: v for k, v in whole["host"]["processor_load"].items() if k != "world"}
+    b["host"]["cpu_seconds"] = 0  # one machine's CPU, counted once
+    for name, part in (("a.json", a), ("b.json", b)):
+        with open(name, "w") as f:
+            json.dump(part, f)
+    status, out, err = pp("merge", "b.json", "a.json", "--summary-json", "ab.json", "--log", "ab.csv", "--figure", "ab.png")
+    if status != 0:
+        failures.append(f"merge a b: exit {status}, stderr {err!r}")
+        return
+    same_files(["whole.csv", "whole.png"], ["ab.csv", "ab.png"], "split vs whole")
+    with open("whole_summary.json") as f, open("ab.json") as g:
+        s1, s2 = json.load(f), json.load(g)
+    hosts = s2.pop("hosts", [])
+    if [h["record"] for h in hosts] != ["b.json", "a.json"] or s2.pop("threads") != 2 or s1.pop("threads") != 1:
+        failures.append(f"merged summary: hosts {hosts!r}")
+    if s1 != s2:
+        failures.append("split vs whole: summaries differ: " + ", ".join(k for k in s1 if s1.get(k) != s2.get(k)))
+
+
+def case_bad_merge():
+    """Records that are not host records, or do not fit together, are refused in one line, exit 2."""
+    pp("run", yale(), "--quiet", "--duration", "0.5", "--record", "r.json")
+    with open("r.json") as f:
+        whole = json.load(f)
+    def write(name, record):
+        with open(name, "w") as f:
+            json.dump(record, f)
+    write("plant.json", split(whole, {"world"}))
+    write("rest.json", split(whole, set(whole["processes"]) - {"world"}))
+    expect(["merge", "rest.json"], 2,
+           "patchpanel: merge: no record holds the plant, whose ground truth the summary needs (records: 'rest.json')")
+    expect(["merge", "r.json", "plant.json"], 2,
+           "patchpanel: merge: two records hold the plant: 'world' in 'r.json' and 'world' in 'plant.json'; one plant is one world")
+    expect(["merge", "plant.json", "r.json"], 2,
+           "patchpanel: merge: two records hold the plant: 'world' in 'plant.json' and 'world' in 'r.json'; one plant is one world")
+    write("actuators.json", split(whole, {"actuator1"}))
+    expect(["merge", "r.json", "actuators.json"], 2,
+           "patchpanel: merge: process 'actuator1' is in both 'r.json' and 'actuators.json'; "
+           "a process and a processor are each on one host")
+    other = copy.deepcopy(whole["run"])
+    other["seed"] = 2
+    write("seed2.json", dict(split(whole, set()), run=other))
+    expect(["merge", "r.json", "seed2.json"], 2,
+           "patchpanel: merge: 'r.json' and 'seed2.json' are records of different runs: seed '1' and '2'")
+    expect(["merge", "r.json", "--log", "l.csv"], 2,
+           "patchpanel: --log: 'r.json' holds the plant but not the log's rows; its run was not given --log")
+    if os.path.exists("l.csv"):
+        failures.append("a refused merge wrote l.csv")
+    broken = copy.deepcopy(whole)
+    del broken["processes"]["world"]["drops"]
+    write("broken.json", broken)
+    expect(["merge", "broken.json"], 2, "patchpanel: merge: 'broken.json': processes.world: no 'drops'")
+    broken = copy.deepcopy(whole)
+    broken["processes"]["world"]["rows"] = [[1, 2, 3]]
+    write("broken.json", broken)
+    expect(["merge", "broken.json"], 2, "patchpanel: merge: 'broken.json': processes.world.rows[0]: expected 11 numbers")
+    write("summary.json", {"impacts": 3})
+    expect(["merge", "summary.json"], 2, "patchpanel: merge: 'summary.json': not a host record "
+           "(no 'patchpanel_host_record'; `patchpanel run --record` writes one)")
+    with open("half.json", "w") as f:
+        f.write('{"patchpanel_host_record": 1, "run": {')
+    expect(["merge", "half.json"], 2, "patchpanel: merge: 'half.json': not JSON: parse error at line 1, column 39: "
+           "syntax error while parsing object key - unexpected end of input; expected string literal")
+    expect(["merge"], 2, "patchpanel: records is required; see 'patchpanel --help'")
+    expect(["merge", "r.json", "--figure", "f.jpg"], 2,
+           "patchpanel: --figure: 'f.jpg' does not end in .png; only PNG is written; see 'patchpanel --help'")
 
 
 def main():

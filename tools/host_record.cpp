@@ -1,0 +1,288 @@
+// tools/host_record.cpp: a host record to JSON and back, every entry of a file checked.
+#include "host_record.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <map>
+
+#include "juggle.hpp"
+#include "topology/topology.hpp"
+
+namespace tools {
+
+namespace {
+
+using json = nlohmann::ordered_json;  // keeps the file's order: the summary copies it
+using nlohmann::ordered_json;
+
+constexpr int kFormat = 1;  // "patchpanel_host_record": the file format's version
+
+
+// Reads one file's JSON, naming the entry where anything is missing or of the wrong kind:
+// "merge: 'a.json': processes.world.rows[3]: expected 11 numbers".
+class Reader {
+ public:
+  explicit Reader(std::string file) : file_(std::move(file)) {}
+  [[noreturn]] void fail(const std::string& where, const std::string& what) const {
+    throw UsageError(fmt::format("merge: '{}': {}: {}", topology::shown(file_), topology::shown(where), what));
+  }
+  const json& at(const json& j, const std::string& where, const char* key) const {
+    if (!j.is_object()) fail(where, "expected an object");
+    const auto it = j.find(key);
+    if (it == j.end()) fail(where, fmt::format("no '{}'", key));
+    return *it;
+  }
+  std::string sub(const std::string& where, const std::string& key) const { return where.empty() ? key : where + "." + key; }
+  double number(const json& j, const std::string& where, const char* key) const {
+    const json& v = at(j, where, key);
+    if (!v.is_number()) fail(sub(where, key), "expected a number");
+    return v.get<double>();
+  }
+  std::uint64_t count(const json& j, const std::string& where, const char* key) const {
+    const json& v = at(j, where, key);
+    if (!v.is_number_unsigned()) fail(sub(where, key), "expected a whole number >= 0");
+    return v.get<std::uint64_t>();
+  }
+  bool flag(const json& j, const std::string& where, const char* key) const {
+    const json& v = at(j, where, key);
+    if (!v.is_boolean()) fail(sub(where, key), "expected true or false");
+    return v.get<bool>();
+  }
+  std::string text(const json& j, const std::string& where, const char* key) const {
+    const json& v = at(j, where, key);
+    if (!v.is_string()) fail(sub(where, key), "expected a string");
+    return v.get<std::string>();
+  }
+  const json& array(const json& j, const std::string& where, const char* key) const {
+    const json& v = at(j, where, key);
+    if (!v.is_array()) fail(sub(where, key), "expected an array");
+    return v;
+  }
+  const json& object(const json& j, const std::string& where, const char* key) const {
+    const json& v = at(j, where, key);
+    if (!v.is_object()) fail(sub(where, key), "expected an object");
+    return v;
+  }
+  // Every element of `list` an array of `n` numbers, or fail.
+  template <class F>
+  void tuples(const json& list, const std::string& where, std::size_t n, F&& each) const {
+    std::vector<double> x(n);
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      const json& e = list[i];
+      bool ok = e.is_array() && e.size() == n;
+      for (std::size_t k = 0; ok && k < n; ++k) {
+        ok = e[k].is_number();
+        if (ok) x[k] = e[k].get<double>();
+      }
+      if (!ok) fail(fmt::format("{}[{}]", where, i), fmt::format("expected {} numbers", n));
+      each(x, e);
+    }
+  }
+
+ private:
+  std::string file_;
+};
+
+nodes::Vec3a vec3(const std::vector<double>& x, std::size_t from) { return {x[from], x[from + 1], x[from + 2]}; }
+
+// A time in ns, written as a whole number in the file.
+csp::Time time_ns(const Reader& r, const json& e, std::size_t k, const std::string& where) {
+  if (!e[k].is_number_integer()) r.fail(where, "expected a time in whole nanoseconds first");
+  return e[k].get<csp::Time>();
+}
+
+ordered_json plant_json(const nodes::PlantRecord& p) {
+  ordered_json j;
+  j["type"] = "plant";
+  j["impacts"] = p.impacts;
+  j["drops"] = p.drops;
+  j["run_impacts"] = p.run_impacts;
+  j["longest_run_impacts"] = p.longest_run_impacts;
+  j["last_t_s"] = p.last_t_s;
+  ordered_json apexes = ordered_json::array();
+  for (const auto& a : p.apexes) apexes.push_back({a.t_s, a.p.x(), a.p.y(), a.p.z(), a.impact, a.in_run_after_20 ? 1 : 0});
+  j["apexes"] = std::move(apexes);
+  j["trajectory_until_s"] = p.trajectory_until_s;
+  ordered_json traj = ordered_json::array();
+  for (const auto& [t, x] : p.trajectory) traj.push_back({t, x.x(), x.y(), x.z()});
+  j["trajectory"] = std::move(traj);
+  j["log"] = p.log;
+  j["log_period_s"] = p.log_period_s;
+  ordered_json rows = ordered_json::array();
+  for (const auto& w : p.rows) {
+    rows.push_back({w.t, w.ball[0], w.ball[1], w.ball[2], w.q[0], w.q[1], w.q[2], w.tau[0], w.tau[1], w.tau[2], w.impacts});
+  }
+  j["rows"] = std::move(rows);
+  return j;
+}
+
+void read_plant(const Reader& r, const json& j, const std::string& w, nodes::PlantRecord& p) {
+  p.impacts = r.count(j, w, "impacts");
+  p.drops = r.count(j, w, "drops");
+  p.run_impacts = r.count(j, w, "run_impacts");
+  p.longest_run_impacts = r.count(j, w, "longest_run_impacts");
+  p.last_t_s = r.number(j, w, "last_t_s");
+  r.tuples(r.array(j, w, "apexes"), w + ".apexes", 6, [&](const std::vector<double>& x, const json& e) {
+    if (!e[4].is_number_unsigned()) r.fail(w + ".apexes", "an impact index is not a whole number");
+    p.apexes.push_back({x[0], sim::Vec3(x[1], x[2], x[3]), e[4].get<std::uint64_t>(), x[5] != 0});
+  });
+  p.trajectory_until_s = r.number(j, w, "trajectory_until_s");
+  r.tuples(r.array(j, w, "trajectory"), w + ".trajectory", 4,
+           [&](const std::vector<double>& x, const json&) { p.trajectory.emplace_back(x[0], sim::Vec3(x[1], x[2], x[3])); });
+  p.log = r.flag(j, w, "log");
+  p.log_period_s = r.number(j, w, "log_period_s");
+  r.tuples(r.array(j, w, "rows"), w + ".rows", 11, [&](const std::vector<double>& x, const json& e) {
+    if (!e[10].is_number_unsigned()) r.fail(w + ".rows", "an impact count is not a whole number");
+    p.rows.push_back({time_ns(r, e, 0, w + ".rows"), vec3(x, 1), vec3(x, 4), vec3(x, 7), e[10].get<std::uint64_t>()});
+  });
+}
+
+ordered_json received_json(const std::vector<nodes::Received>& v) {
+  ordered_json a = ordered_json::array();
+  for (const auto& x : v) a.push_back({x.t, x.value[0], x.value[1], x.value[2]});
+  return a;
+}
+
+std::vector<nodes::Received> read_received(const Reader& r, const json& j, const std::string& w, const char* key) {
+  std::vector<nodes::Received> out;
+  const std::string where = r.sub(w, key);
+  r.tuples(r.array(j, w, key), where, 4,
+           [&](const std::vector<double>& x, const json& e) { out.push_back({time_ns(r, e, 0, where), vec3(x, 1)}); });
+  return out;
+}
+
+}  // namespace
+
+ordered_json to_json(const HostRecord& h) {
+  ordered_json j;
+  j["patchpanel_host_record"] = kFormat;
+  ordered_json run;
+  run["topology"] = h.topology;
+  run["name"] = h.name;
+  run["clock"] = h.clock;
+  run["seed"] = h.seed;
+  run["predictor"] = h.predictor;
+  run["target_apex_m"] = h.target_apex_m;
+  j["run"] = std::move(run);
+  ordered_json host;
+  host["sim_seconds"] = h.sim_seconds;
+  host["interrupted"] = h.interrupted;
+  host["wall_seconds"] = h.wall_seconds;
+  host["cpu_seconds"] = h.cpu_seconds;
+  host["threads"] = h.threads;
+  host["spin_us"] = h.spin_us;
+  if (h.clock_lateness) {
+    host["clock_overruns"] = h.clock_lateness->overruns;
+    host["clock_worst_lateness_us"] = h.clock_lateness->worst_lateness_us;
+  }
+  ordered_json load = ordered_json::object();
+  auto& entries = load.get_ref<ordered_json::object_t&>();
+  for (const auto& [id, x] : h.processor_load) entries.emplace_back(id, x);
+  host["processor_load"] = std::move(load);
+  host["process_timing"] = h.process_timing;
+  j["host"] = std::move(host);
+  ordered_json procs = ordered_json::object();
+  const nodes::Records& rs = h.records;
+  for (const auto& [name, p] : rs.plants) procs[name] = plant_json(p);
+  for (const auto& [name, f] : rs.feedback) {
+    ordered_json a = ordered_json::array();
+    for (const float x : f.loop_lateness_us) a.push_back(x);
+    procs[name] = {{"type", "feedback"}, {"loop_lateness_us", std::move(a)}};
+  }
+  for (const auto& [name, l] : rs.loggers) {
+    procs[name] = {{"type", "logger"},
+                   {"estimates", l.estimates},
+                   {"log", l.log},
+                   {"estimate_p", received_json(l.estimate_p)},
+                   {"control_q_ref", received_json(l.control_q_ref)}};
+  }
+  for (const auto& [name, a] : rs.actuators) {
+    procs[name] = {{"type", "actuator"}, {"interlock_trips", a.interlock_trips}, {"torque_off", a.torque_off}};
+  }
+  j["processes"] = std::move(procs);
+  return j;
+}
+
+HostRecord read_host_record(const std::string& path) {
+  const Reader r(path);
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw UsageError(fmt::format("merge: cannot open '{}'", topology::shown(path)));
+  json j;
+  try {
+    j = json::parse(in);
+  } catch (const json::exception& e) {
+    // nlohmann's message: "[json.exception.parse_error.101] parse error at line 1, column 2: ...".
+    std::string what = e.what();
+    if (const auto at = what.find("] "); at != std::string::npos) what = what.substr(at + 2);
+    throw UsageError(fmt::format("merge: '{}': not JSON: {}", topology::shown(path), what));
+  }
+  if (!j.is_object() || !j.contains("patchpanel_host_record")) {
+    throw UsageError(fmt::format("merge: '{}': not a host record (no 'patchpanel_host_record'; `patchpanel run --record` writes one)",
+                                 topology::shown(path)));
+  }
+  if (const json& v = j["patchpanel_host_record"]; !v.is_number_integer() || v.get<std::int64_t>() != kFormat) {
+    r.fail("patchpanel_host_record", fmt::format("format {} is not known; known: {}", topology::shown(v.dump()), kFormat));
+  }
+  HostRecord h;
+  h.source = path;
+  const json& run = r.object(j, "", "run");
+  h.topology = r.text(run, "run", "topology");
+  h.name = r.text(run, "run", "name");
+  h.clock = r.text(run, "run", "clock");
+  h.seed = r.count(run, "run", "seed");
+  h.predictor = r.flag(run, "run", "predictor");
+  const json& target = r.array(run, "run", "target_apex_m");
+  if (target.size() != 3) r.fail("run.target_apex_m", "expected 3 numbers");
+  r.tuples(json::array({target}), "run.target_apex_m", 3,
+           [&](const std::vector<double>& x, const json&) { h.target_apex_m = {x[0], x[1], x[2]}; });
+  const json& host = r.object(j, "", "host");
+  h.sim_seconds = r.number(host, "host", "sim_seconds");
+  h.interrupted = r.flag(host, "host", "interrupted");
+  h.wall_seconds = r.number(host, "host", "wall_seconds");
+  h.cpu_seconds = r.number(host, "host", "cpu_seconds");
+  h.threads = r.count(host, "host", "threads");
+  h.spin_us = r.number(host, "host", "spin_us");
+  if (host.contains("clock_overruns")) {
+    h.clock_lateness = HostRecord::Clock{r.count(host, "host", "clock_overruns"), r.number(host, "host", "clock_worst_lateness_us")};
+  }
+  for (const auto& [id, x] : r.object(host, "host", "processor_load").items()) {
+    if (!x.is_number()) r.fail("host.processor_load." + id, "expected a number");
+    h.processor_load.emplace_back(id, x.get<double>());
+  }
+  // Kept as it is, in the file's order: the summary copies it.
+  h.process_timing = r.object(host, "host", "process_timing");
+  for (const auto& [name, p] : r.object(j, "", "processes").items()) {
+    const std::string w = "processes." + name;
+    const std::string type = r.text(p, w, "type");
+    nodes::Records& rs = h.records;
+    if (type == "plant") {
+      read_plant(r, p, w, rs.plants[name]);
+    } else if (type == "feedback") {
+      auto& late = rs.feedback[name].loop_lateness_us;
+      for (const json& x : r.array(p, w, "loop_lateness_us")) {
+        if (!x.is_number()) r.fail(w + ".loop_lateness_us", "expected numbers");
+        late.push_back(x.get<float>());
+      }
+    } else if (type == "logger") {
+      nodes::LoggerRecord& l = rs.loggers[name];
+      l.estimates = r.count(p, w, "estimates");
+      l.log = r.flag(p, w, "log");
+      l.estimate_p = read_received(r, p, w, "estimate_p");
+      l.control_q_ref = read_received(r, p, w, "control_q_ref");
+    } else if (type == "actuator") {
+      nodes::ActuatorRecord& a = rs.actuators[name];
+      a.interlock_trips = r.count(p, w, "interlock_trips");
+      a.torque_off = r.flag(p, w, "torque_off");
+    } else {
+      r.fail(w + ".type", fmt::format("'{}' is not a process that records; known: actuator, feedback, logger, plant",
+                                      topology::shown(type)));
+    }
+  }
+  h.records.log = false;  // what the records hold, not what a run is asked to do
+  return h;
+}
+
+}  // namespace tools

@@ -1,0 +1,55 @@
+// tools/host_record.hpp: what one host knows of a run, and its JSON file (`run --record`).
+//
+// A host record holds the run's settings (the same on every host), this host's own
+// measurements (wall and CPU time, its processors' loads, its processes' timing) and its
+// processes' records (nodes/records.hpp). tools/report.hpp merges one or several of them
+// into the run's outputs.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "nodes/records.hpp"
+
+namespace tools {
+
+/// One host's record of a run.
+struct HostRecord {
+  // The run, as every host was told it.
+  std::string topology;       // the file, as named on the command line
+  std::string name;           // the topology's name
+  std::string clock;          // virtual or realtime
+  std::uint64_t seed = 1;
+  bool predictor = true;
+  std::array<double, 3> target_apex_m{};
+  // How it went on this host.
+  double sim_seconds = 0;
+  bool interrupted = false;
+  double wall_seconds = 0;
+  double cpu_seconds = 0;
+  std::size_t threads = 1;
+  double spin_us = 0;
+  struct Clock {                  // real time on threads: the clocks' own lateness
+    std::uint64_t overruns = 0;
+    double worst_lateness_us = 0;
+  };
+  std::optional<Clock> clock_lateness;
+  std::vector<std::pair<std::string, double>> processor_load;  // in the file's order
+  nlohmann::ordered_json process_timing = nlohmann::ordered_json::object();  // per process
+  nodes::Records records;
+  std::string source = "this run";  // where it was read from, for messages
+};
+
+/// The record as JSON (the file `run --record` writes).
+nlohmann::ordered_json to_json(const HostRecord& h);
+
+/// Reads a host record file; throws UsageError naming the file and the bad entry.
+HostRecord read_host_record(const std::string& path);
+
+}  // namespace tools
