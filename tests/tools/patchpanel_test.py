@@ -89,7 +89,8 @@ def case_figure_png():
 def case_outputs_first():
     """A bad output path is found before the run starts (a real-time run of 60 s), exit 2."""
     missing = os.path.join(os.getcwd(), "no", "such", "dir")
-    for option, name in (("--summary-json", "s.json"), ("--figure", "f.png"), ("--log", "l.csv"), ("--trace", "t.json")):
+    for option, name in (("--summary-json", "s.json"), ("--figure", "f.png"), ("--log", "l.csv"), ("--trace", "t.json"),
+                         ("--record", "r.json")):
         start = time.monotonic()
         expect(["run", yale(), "--clock", "realtime", "--duration", "60", "--quiet", option, os.path.join(missing, name)], 2,
                f"patchpanel: {option}: cannot open '{os.path.join(missing, name)}': No such file or directory")
@@ -128,6 +129,10 @@ def case_full_disk():
     status, out, err = expect(["run", yale(), "--quiet", "--duration", "0.5", "--trace", "/dev/full", "--log", "log.csv"], 1,
                               "patchpanel: trace: cannot write '/dev/full': No space left on device")
     if "trace:" in out or "log:     log.csv" not in out:
+        failures.append(f"stdout: {out!r}")
+    status, out, err = expect(["run", yale(), "--quiet", "--duration", "0.5", "--record", "/dev/full", "--summary-json", "s.json"],
+                              1, "patchpanel: --record: cannot write '/dev/full': No space left on device")
+    if "record:" in out or "summary: s.json" not in out:
         failures.append(f"stdout: {out!r}")
     expect(["commstime", "--loops", "1000", "--trace", "/dev/full"], 1,
            "patchpanel: trace: cannot write '/dev/full': No space left on device")
@@ -308,6 +313,8 @@ def case_bad_merge():
     expect(["merge", "half.json"], 2, "patchpanel: merge: 'half.json': not JSON: parse error at line 1, column 39: "
            "syntax error while parsing object key - unexpected end of input; expected string literal")
     expect(["merge"], 2, "patchpanel: records is required; see 'patchpanel --help'")
+    expect(["merge", "r.json", "--summary-json", "no/such/s.json"], 2,
+           "patchpanel: --summary-json: cannot open 'no/such/s.json': No such file or directory")
     expect(["merge", "r.json", "--figure", "f.jpg"], 2,
            "patchpanel: --figure: 'f.jpg' does not end in .png; only PNG is written; see 'patchpanel --help'")
 
