@@ -37,6 +37,7 @@
 #include "csp/kernel.hpp"
 #include "csp/link.hpp"
 #include "csp/process.hpp"
+#include "csp/remote.hpp"
 
 namespace csp {
 
@@ -91,6 +92,12 @@ class ChannelCore {
     writer_kernel_ = writer;
     reader_kernel_ = reader;
     slow_ = true;
+  }
+  /// STUB of main's: makes the channel one end of a channel between hosts (here: nothing).
+  void set_remote(Remote* r, Kernel& local, bool writes_here) {
+    (void)r;
+    (void)local;
+    (void)writes_here;
   }
   /// Whether the two ends are run by different kernels.
   bool crosses_kernels() const { return reader_kernel_ != nullptr; }
