@@ -93,6 +93,16 @@ double num(const toml::table& t, const char* key, double fallback, double lo, do
   return v;
 }
 
+// A finite integer in [lo, hi], written as one (0.5 and 1.0 are refused).
+int whole(const toml::table& t, const char* key, int fallback, int lo, int hi, const std::string& file, const std::string& what) {
+  const toml::node* n = t.get(key);
+  if (!n) return fallback;
+  if (!n->is_integer()) throw Error(where(file, n->source()), fmt::format("{}: '{}' must be an integer, found {}", what, key, found(*n)));
+  const std::int64_t v = *n->value<std::int64_t>();
+  if (v < lo || v > hi) throw Error(where(file, n->source()), fmt::format("{}: '{}' = {} is out of range; valid: {} to {}", what, key, v, lo, hi));
+  return static_cast<int>(v);
+}
+
 // Digits only, at most `max_digits` of them: no sign, space or suffix ("+0", "4xyz").
 std::optional<long> digits(std::string_view s, std::size_t max_digits) {
   if (s.empty() || s.size() > max_digits) return std::nullopt;
@@ -105,6 +115,92 @@ std::optional<long> digits(std::string_view s, std::size_t max_digits) {
 }
 
 const std::set<std::string> kKinds = {"t800", "host"};
+
+// An IPv4 address as a dotted quad: four numbers 0 to 255, plain digits, no leading zero
+// (inet_aton would read "010" as octal).
+bool ipv4(std::string_view s) {
+  for (int part = 0; part < 4; ++part) {
+    const auto dot = s.find('.');
+    if ((part < 3) == (dot == std::string_view::npos)) return false;
+    const std::string_view n = s.substr(0, dot);
+    const std::optional<long> v = digits(n, 3);
+    if (!v || *v > 255 || (n.size() > 1 && n[0] == '0')) return false;
+    s = part < 3 ? s.substr(dot + 1) : std::string_view{};
+  }
+  return true;
+}
+
+// A host's name goes into DDS names and command lines: letters, digits, '_' and '-'.
+bool identifier(std::string_view s) {
+  constexpr std::size_t kMostChars = 64;
+  return !s.empty() && s.size() <= kMostChars && std::all_of(s.begin(), s.end(), [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' || c == '-';
+  });
+}
+
+// A network interface's name as Linux allows it (IFNAMSIZ), or an address Cyclone takes
+// in its place: 1 to 15 printable characters, no '/' or space.
+bool interface_name(std::string_view s) {
+  return !s.empty() && s.size() <= 15 && std::all_of(s.begin(), s.end(), [](char c) { return c > ' ' && c < 127 && c != '/'; });
+}
+
+// Two hosts whose Cyclone participants would take the same ports, in file order; the
+// message says which ports.
+std::optional<std::string> port_clash(const Topology& t) {
+  for (std::size_t j = 0; j < t.hosts.size(); ++j) {
+    for (std::size_t i = 0; i < j; ++i) {
+      const HostSpec& a = t.hosts[i];
+      const HostSpec& b = t.hosts[j];
+      if (a.address != b.address || a.participant != b.participant) continue;
+      const auto [p, q] = cyclone_ports(t.domain, a.participant);
+      return fmt::format("hosts '{}' and '{}' both at {} with participant index {} (Cyclone's ports {} and {} for domain {}); "
+                         "valid: a different address or participant index (0 to {}) for one of them",
+                         a.name, b.name, a.address, a.participant, p, q, t.domain, kMaxParticipant);
+    }
+  }
+  return std::nullopt;
+}
+
+// The [[host]] tables: names, addresses, interfaces, participant indices (by default
+// the host's place in the file), each checked; then no two on the same ports.
+std::vector<HostSpec> hosts(toml::table& root, const Topology& t) {
+  const std::string& file = t.file;
+  std::vector<HostSpec> out;
+  for (const toml::table* h : tables(root, "host", file, {"name", "address", "interface", "participant"})) {
+    HostSpec s;
+    s.where = where(file, h->source());
+    s.name = name(*h, "name", file, "host");
+    const Where nw = where(file, h->get("name")->source());
+    if (!identifier(s.name)) {
+      throw Error(nw, fmt::format("host '{}': a host's name is 1 to 64 letters, digits, '_' or '-'", shown(s.name)));
+    }
+    for (const HostSpec& o : out) {
+      if (o.name == s.name) throw Error(nw, fmt::format("host '{}' is defined twice; first at {}", s.name, o.where.str()));
+    }
+    const std::string what = fmt::format("host '{}'", s.name);
+    s.address = text(*h, "address", file, what, "127.0.0.1");
+    if (!ipv4(s.address)) {
+      throw Error(where(file, h->get("address")->source()),
+                  fmt::format("{}: address \"{}\" is not an IPv4 address; valid: a dotted quad like 127.0.0.1", what, shown(s.address)));
+    }
+    s.interface = text(*h, "interface", file, what, "");
+    if (h->get("interface") && !interface_name(s.interface)) {
+      throw Error(where(file, h->get("interface")->source()),
+                  fmt::format("{}: interface \"{}\" is not a network interface's name; valid: 1 to 15 characters, "
+                              "no '/' or space, like \"lo\" or \"eth0\"",
+                              what, shown(s.interface)));
+    }
+    const int index = static_cast<int>(out.size());
+    if (!h->get("participant") && index > kMaxParticipant) {
+      throw Error(s.where, fmt::format("{}: its place in the file, {}, is past the most participant index, {}; give it a "
+                                       "'participant' from 0 to {}",
+                                       what, index, kMaxParticipant, kMaxParticipant));
+    }
+    s.participant = whole(*h, "participant", index, 0, kMaxParticipant, file, what);
+    out.push_back(s);
+  }
+  return out;
+}
 
 // "proc:port" for a link end, or "proc.port" for a channel end.
 std::pair<std::string, std::string> split(const std::string& s, char sep, const Where& w, const std::string& what,
@@ -213,17 +309,21 @@ Topology parse(const std::string& source, const std::string& file, const Registr
   Topology t;
   t.file = file;
   for (const auto& [key, node] : root) {
-    static const std::set<std::string> known = {"network", "processor", "link", "process", "channel", "scenario", "hosts"};
+    static const std::set<std::string> known = {"network", "processor", "link", "process", "channel", "scenario", "host"};
+    if (key.str() == "hosts") {
+      throw Error(where(file, key.source()), "a [hosts] table is no longer read; give each host a [[host]] table with its name "
+                                             "(and address, interface, participant)");
+    }
     if (!known.count(std::string(key.str()))) {
-      throw Error(where(file, key.source()), fmt::format("unknown section '{}'; valid: channel, hosts, link, network, process, processor, scenario", shown(key.str())));
+      throw Error(where(file, key.source()), fmt::format("unknown section '{}'; valid: channel, host, link, network, process, processor, scenario", shown(key.str())));
     }
   }
-  for (const char* key : {"network", "scenario", "hosts"}) {
+  for (const char* key : {"network", "scenario"}) {
     const toml::node* n = root.get(key);
     if (n && !n->is_table()) throw Error(where(file, n->source()), fmt::format("'{}' must be a table ([{}])", key, key));
   }
   if (const toml::table* n = root["network"].as_table()) {
-    check_keys(*n, {"name", "routing"}, file, "[network]");
+    check_keys(*n, {"name", "routing", "domain", "lease_ms"}, file, "[network]");
     t.name = text(*n, "name", file, "network", "");
     const std::string routing = text(*n, "routing", file, "network", "strict");
     if (routing != "strict" && routing != "store-and-forward") {
@@ -231,6 +331,8 @@ Topology parse(const std::string& source, const std::string& file, const Registr
                   fmt::format("network: routing \"{}\" is not known; valid: strict, store-and-forward", shown(routing)));
     }
     t.strict_routing = routing == "strict";
+    t.domain = whole(*n, "domain", 0, 0, kMaxDomain, file, "network");
+    t.lease_ms = whole(*n, "lease_ms", 50, 1, 60000, file, "network");
   }
 
   // The scenario stands alone: it is checked first, by whoever registered the types.
@@ -241,32 +343,40 @@ Topology parse(const std::string& source, const std::string& file, const Registr
   }
   if (registry.scenario_check()) registry.scenario_check()(t);
 
-  // Hosts, for distributed runs (not built yet): each a table, with no keys so far;
-  // "local" is always there.
-  std::vector<std::string> hosts = {"local"};
-  if (const toml::table* h = root["hosts"].as_table()) {
-    for (const auto& [key, node] : *h) {
-      const std::string host(key.str());
-      if (!node.is_table()) throw Error(where(file, node.source()), fmt::format("host '{}' must be a table, like {} = {{}}", shown(host), shown(host)));
-      check_keys(*node.as_table(), {}, file, fmt::format("[hosts.{}]", shown(host)));
-      if (host != "local") hosts.push_back(host);
-    }
-  }
+  // Hosts: none is one host, "local", which every processor is on.
+  t.hosts = hosts(root, t);
+  if (const auto clash = port_clash(t)) throw Error(t.hosts.back().where, *clash);
+  std::vector<std::string> host_names;
+  for (const HostSpec& h : t.hosts) host_names.push_back(h.name);
+  const std::vector<std::string> one_host = {kLocalHost};
 
   // Processors.
   std::map<std::string, const ProcessorSpec*> procs;
   for (const toml::table* p : tables(root, "processor", file, {"id", "kind", "host"})) {
     ProcessorSpec s{name(*p, "id", file, "processor"), text(*p, "kind", file, "processor", "t800"),
-                    text(*p, "host", file, "processor", "local"), where(file, p->source())};
+                    text(*p, "host", file, "processor", kLocalHost.c_str()), where(file, p->source())};
     if (!kKinds.count(s.kind)) {
       throw Error(where(file, p->get("kind")->source()),
                   fmt::format("processor '{}': kind \"{}\" is not known; valid: host, t800", shown(s.id), shown(s.kind)));
     }
-    if (std::find(hosts.begin(), hosts.end(), s.host) == hosts.end()) {
+    // With hosts, each processor names its own: a default would hide a forgotten one.
+    if (!t.hosts.empty() && !p->get("host")) {
+      throw Error(s.where, fmt::format("processor '{}' is on no host; hosts: {}", shown(s.id), join(host_names)));
+    }
+    const std::vector<std::string>& known = t.hosts.empty() ? one_host : host_names;
+    if (std::find(known.begin(), known.end(), s.host) == known.end()) {
       throw Error(where(file, p->get("host")->source()),
-                  fmt::format("processor '{}' placed on unknown host '{}'; known: {}", shown(s.id), shown(s.host), join(hosts)));
+                  fmt::format("processor '{}' placed on unknown host '{}'; known: {}", shown(s.id), shown(s.host), join(known)));
     }
     t.processors.push_back(s);
+  }
+  for (const HostSpec& h : t.hosts) {
+    const auto on = [&](const ProcessorSpec& p) { return p.host == h.name; };
+    if (std::none_of(t.processors.begin(), t.processors.end(), on)) {
+      throw Error(h.where, fmt::format("host '{}' has no processors; place one on it (host = \"{}\" in a [[processor]]) "
+                                       "or remove the host",
+                                       h.name, h.name));
+    }
   }
   for (const auto& p : t.processors) {
     if (!procs.emplace(p.id, &p).second) throw Error(p.where, fmt::format("processor '{}' is defined twice", shown(p.id)));
@@ -450,6 +560,36 @@ Topology parse(const std::string& source, const std::string& file, const Registr
     }
   }
   return t;
+}
+
+void set_addresses(Topology& t, const std::vector<std::string>& assignments) {
+  std::vector<HostSpec> hosts = t.hosts;  // the topology changes only if every assignment is good
+  std::set<std::string> given;
+  for (const std::string& a : assignments) {
+    const std::string option = fmt::format("--address \"{}\"", shown(a));
+    const auto eq = a.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == a.size()) {
+      throw Error(fmt::format("{}: expected HOST=ADDRESS, like vision=192.0.2.7", option));
+    }
+    const std::string host = a.substr(0, eq);
+    const std::string address = a.substr(eq + 1);
+    const auto h = std::find_if(hosts.begin(), hosts.end(), [&](const HostSpec& s) { return s.name == host; });
+    if (h == hosts.end()) {
+      std::vector<std::string> known;
+      for (const HostSpec& s : hosts) known.push_back(s.name);
+      throw Error(fmt::format("{}: unknown host '{}'; known: {}", option, shown(host), join(known)));
+    }
+    if (!given.insert(host).second) throw Error(fmt::format("{}: host '{}' is given an address twice", option, host));
+    if (!ipv4(address)) {
+      throw Error(fmt::format("{}: \"{}\" is not an IPv4 address; valid: a dotted quad like 192.0.2.7", option, shown(address)));
+    }
+    h->address = address;
+  }
+  std::swap(hosts, t.hosts);
+  if (const auto clash = port_clash(t)) {
+    std::swap(hosts, t.hosts);
+    throw Error("--address: " + *clash);
+  }
 }
 
 }  // namespace topology

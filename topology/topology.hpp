@@ -7,14 +7,19 @@
 // Every error is one line: file:line:col, what was expected, what was found, and the
 // valid choices. A Network then creates the kernel's processors, links, channels (with
 // routing and buffers) and processes; what it is handed has been checked already.
+//
+// A network may span several hosts ([[host]] tables; a file without them is one host,
+// "local").
 #pragma once
 
+#include <cstdint>
 #include <functional>
 #include <map>
 #include <memory>
 #include <stdexcept>
 #include <string>
 #include <typeindex>
+#include <utility>
 #include <vector>
 
 #include <toml++/toml.h>
@@ -36,6 +41,8 @@ struct Where {
 class Error : public std::runtime_error {
  public:
   Error(const Where& w, const std::string& msg) : std::runtime_error(one_line(w.str() + ": " + msg)) {}
+  /// Bad input that is not in the file (a command-line option): the message alone.
+  explicit Error(const std::string& msg) : std::runtime_error(one_line(msg)) {}
 };
 
 // ---- process types ----------------------------------------------------------------------
@@ -143,11 +150,32 @@ struct ChannelSpec {
   Where where;
 };
 
+/// A host of a distributed run: an OS process that runs the processes of its processors
+/// (ProcessorSpec::host names it). Address and interface differ per deployment: the
+/// command line may set the address (set_addresses).
+struct HostSpec {
+  std::string name;
+  std::string address = "127.0.0.1";  // IPv4, dotted quad
+  std::string interface;               // a network interface for Cyclone DDS; "": Cyclone's choice
+  int participant = 0;                 // Cyclone's participant index, 0 to kMaxParticipant
+  Where where;
+};
+
+/// The name every processor's host has in a file without [[host]] tables.
+inline const std::string kLocalHost = "local";
+/// The most Cyclone DDS domain id (its unicast ports must fit 16 bits).
+inline constexpr int kMaxDomain = 230;
+/// The most Cyclone DDS participant index.
+inline constexpr int kMaxParticipant = 119;
+
 /// A validated network.
 struct Topology {
   std::string file;
   std::string name;
   bool strict_routing = true;
+  int domain = 0;      // Cyclone DDS domain id, 0 to kMaxDomain
+  int lease_ms = 50;   // each host's liveliness lease, 1 to 60000 ms
+  std::vector<HostSpec> hosts;  // empty: one host, kLocalHost
   std::vector<ProcessorSpec> processors;
   std::vector<LinkSpec> links;
   std::vector<ProcessSpec> processes;
@@ -160,6 +188,18 @@ struct Topology {
 Topology load(const std::string& path, const Registry& registry);
 /// The same from text (for tests); `name` stands for the file in messages.
 Topology parse(const std::string& text, const std::string& name, const Registry& registry);
+
+/// Sets hosts' addresses from the command line's `--address HOST=ADDRESS` (each given at
+/// most once), then checks again that no two hosts share an address and participant
+/// index; throws Error (a message without a file place) and changes nothing then.
+void set_addresses(Topology& t, const std::vector<std::string>& assignments);
+
+/// Cyclone DDS's two unicast ports of participant `index` in `domain`:
+/// 7400 + 250 domain + 10 + 2 index, and the next.
+inline std::pair<int, int> cyclone_ports(int domain, int index) {
+  const int p = 7400 + 250 * domain + 10 + 2 * index;
+  return {p, p + 1};
+}
 
 // ---- building -----------------------------------------------------------------------------
 

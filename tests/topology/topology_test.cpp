@@ -151,7 +151,7 @@ TEST_CASE("a syntax error names its place") {
   CHECK(f.error("[network]\nname = \"x\nrouting = 3\n").rfind("net.toml:2:", 0) == 0);
   CHECK(f.error("[[processor]]\nid = 7\n") == "net.toml:2:6: processor: 'id' must be a string");
   CHECK(f.error("[netwerk]\n") ==
-        "net.toml:1:2: unknown section 'netwerk'; valid: channel, hosts, link, network, process, processor, scenario");
+        "net.toml:1:2: unknown section 'netwerk'; valid: channel, host, link, network, process, processor, scenario");
 }
 
 // ---- everything is checked at load, each error in one line ------------------------------
@@ -207,7 +207,7 @@ TEST_CASE("an unknown key is an error, with the known ones") {
   CHECK(f.error(with(text, "to = \"dst.in\"", "to = \"dst.in\"\nbufer = \"fifo:2\"")) ==
         "net.toml:29:1: unknown key 'bufer' in [[channel]]; known: buffer, from, to, via");
   CHECK(f.error(with(text, "name = \"chain\"", "name = \"chain\"\nrouting_ = \"strict\"")) ==
-        "net.toml:4:1: unknown key 'routing_' in [network]; known: name, routing");
+        "net.toml:4:1: unknown key 'routing_' in [network]; known: domain, lease_ms, name, routing");
 }
 
 TEST_CASE("link numbers are finite and in range, link ends and FIFO sizes plain digits") {
@@ -290,14 +290,151 @@ TEST_CASE("a topology file is read up to 64 MiB") {
                        "/nonexistent.toml:1:1: cannot open the topology file: No such file or directory", topology::Error);
 }
 
-TEST_CASE("a processor's host is 'local' or one of [hosts], whose entries hold no keys yet") {
+
+// ---- hosts --------------------------------------------------------------------------------
+
+namespace {
+// The chain on two hosts: a on "left", b and c on "right"; the [[host]] tables last.
+std::string on_two_hosts() {
+  std::string t = kHead + kProcesses + kChannel;
+  t = with(t, "id = \"a\"", "id = \"a\"\nhost = \"left\"");
+  t = with(t, "id = \"b\"", "id = \"b\"\nhost = \"right\"");
+  t = with(t, "id = \"c\"", "id = \"c\"\nhost = \"right\"");
+  return t + "[[host]]\nname = \"left\"\n[[host]]\nname = \"right\"\n";  // lines 32 to 35
+}
+}  // namespace
+
+TEST_CASE("a file without hosts is one host, 'local', which a processor may name") {
   Fixture f;
   const std::string text = kHead + kProcesses + kChannel;
+  const auto t = topology::parse(text, "net.toml", f.r);
+  CHECK(t.hosts.empty());
+  CHECK(t.processors.at(0).host == "local");
+  CHECK(t.domain == 0);
+  CHECK(t.lease_ms == 50);
+  CHECK(f.error(with(text, "id = \"a\"", "id = \"a\"\nhost = \"local\"")) == "no error");
   CHECK(f.error(with(text, "id = \"a\"", "id = \"a\"\nhost = \"remote\"")) ==
         "net.toml:7:8: processor 'a' placed on unknown host 'remote'; known: local");
-  CHECK(f.error("[hosts]\nremote = {}\n" + with(text, "id = \"a\"", "id = \"a\"\nhost = \"remote\"")) == "no error");
-  CHECK(f.error("[hosts]\nremote = { address = \"10.0.0.2\" }\n" + text) ==
-        "net.toml:2:12: unknown key 'address' in [hosts.remote]; known: (none)");
-  CHECK(f.error("[hosts]\nremote = 3\n" + text) == "net.toml:2:10: host 'remote' must be a table, like remote = {}");
-  CHECK(f.error("hosts = 3\n" + text) == "net.toml:1:9: 'hosts' must be a table ([hosts])");
+  CHECK(f.error("[hosts]\nremote = {}\n" + text) ==
+        "net.toml:1:2: a [hosts] table is no longer read; give each host a [[host]] table with its name (and address, "
+        "interface, participant)");
+}
+
+TEST_CASE("hosts load with their defaults: 127.0.0.1, participant index by place in the file") {
+  Fixture f;
+  const auto t = topology::parse(with(on_two_hosts(), "name = \"right\"", "name = \"right\"\naddress = \"192.0.2.7\"\ninterface = \"eth0\""),
+                                 "net.toml", f.r);
+  REQUIRE(t.hosts.size() == 2);
+  CHECK(t.hosts[0].name == "left");
+  CHECK(t.hosts[0].address == "127.0.0.1");
+  CHECK(t.hosts[0].interface == "");
+  CHECK(t.hosts[0].participant == 0);
+  CHECK(t.hosts[1].address == "192.0.2.7");
+  CHECK(t.hosts[1].interface == "eth0");
+  CHECK(t.hosts[1].participant == 1);
+  CHECK(t.processors[2].host == "right");
+  CHECK(topology::cyclone_ports(0, 0) == std::pair{7410, 7411});
+  CHECK(topology::cyclone_ports(1, 3) == std::pair{7666, 7667});
+}
+
+TEST_CASE("with hosts, every processor names one of them") {
+  Fixture f;
+  const std::string text = on_two_hosts();
+  CHECK(f.error(with(text, "id = \"c\"\nhost = \"right\"", "id = \"c\"")) ==
+        "net.toml:11:1: processor 'c' is on no host; hosts: left, right");
+  CHECK(f.error(with(text, "host = \"left\"", "host = \"middle\"")) ==
+        "net.toml:7:8: processor 'a' placed on unknown host 'middle'; known: left, right");
+  CHECK(f.error(with(text, "host = \"left\"", "host = \"local\"")) ==
+        "net.toml:7:8: processor 'a' placed on unknown host 'local'; known: left, right");
+}
+
+TEST_CASE("a host has processors, a unique name, an IPv4 address and its own Cyclone ports") {
+  Fixture f;
+  const std::string text = on_two_hosts();
+  CHECK(f.error(text + "[[host]]\nname = \"spare\"\n") ==
+        "net.toml:36:1: host 'spare' has no processors; place one on it (host = \"spare\" in a [[processor]]) or remove the host");
+  CHECK(f.error(text + "[[host]]\nname = \"left\"\n") == "net.toml:37:8: host 'left' is defined twice; first at net.toml:32:1");
+  CHECK(f.error(text + "[[host]]\naddress = \"10.0.0.1\"\n") == "net.toml:36:1: host needs 'name' (a string)");
+  CHECK(f.error(with(text, "name = \"right\"", "name = \"ri ght\"")) ==
+        "net.toml:35:8: host 'ri ght': a host's name is 1 to 64 letters, digits, '_' or '-'");
+  CHECK(f.error(text + "[[host]]\nname = \"spare\"\nport = 7400\n") ==
+        "net.toml:38:1: unknown key 'port' in [[host]]; known: address, interface, name, participant");
+  SUBCASE("the same address and participant index") {
+    const std::string same = with(text, "name = \"right\"", "name = \"right\"\nparticipant = 0");
+    CHECK(f.error(same) ==
+          "net.toml:34:1: hosts 'left' and 'right' both at 127.0.0.1 with participant index 0 (Cyclone's ports 7410 and 7411 "
+          "for domain 0); valid: a different address or participant index (0 to 119) for one of them");
+    CHECK(f.error(with(same, "routing = \"store-and-forward\"", "routing = \"store-and-forward\"\ndomain = 1")) ==
+          "net.toml:35:1: hosts 'left' and 'right' both at 127.0.0.1 with participant index 0 (Cyclone's ports 7660 and 7661 "
+          "for domain 1); valid: a different address or participant index (0 to 119) for one of them");
+    CHECK(f.error(with(same, "participant = 0", "participant = 0\naddress = \"127.0.0.2\"")) == "no error");
+    // A participant index given to the first host meets the second's default.
+    CHECK(f.error(with(text, "name = \"left\"", "name = \"left\"\nparticipant = 1")) ==
+          "net.toml:35:1: hosts 'left' and 'right' both at 127.0.0.1 with participant index 1 (Cyclone's ports 7412 and 7413 "
+          "for domain 0); valid: a different address or participant index (0 to 119) for one of them");
+  }
+  SUBCASE("a bad address") {
+    for (const char* a : {"127.0.0", "127.0.0.1.", "256.0.0.1", "01.2.3.4", "1.2.3.+4", "localhost", "", "::1", "1..2.3"}) {
+      CAPTURE(a);
+      CHECK(f.error(with(text, "name = \"right\"", std::string("name = \"right\"\naddress = \"") + a + "\"")) ==
+            fmt::format("net.toml:36:11: host 'right': address \"{}\" is not an IPv4 address; valid: a dotted quad like 127.0.0.1", a));
+    }
+    CHECK(f.error(with(text, "name = \"right\"", "name = \"right\"\naddress = 127")) == "net.toml:36:11: host 'right': 'address' must be a string");
+  }
+  SUBCASE("a bad participant index or interface") {
+    CHECK(f.error(with(text, "name = \"right\"", "name = \"right\"\nparticipant = 120")) ==
+          "net.toml:36:15: host 'right': 'participant' = 120 is out of range; valid: 0 to 119");
+    CHECK(f.error(with(text, "name = \"right\"", "name = \"right\"\nparticipant = 0.5")) ==
+          "net.toml:36:15: host 'right': 'participant' must be an integer, found 0.5");
+    CHECK(f.error(with(text, "name = \"right\"", "name = \"right\"\ninterface = \"e th0\"")) ==
+          "net.toml:36:13: host 'right': interface \"e th0\" is not a network interface's name; valid: 1 to 15 characters, no '/' "
+          "or space, like \"lo\" or \"eth0\"");
+    CHECK(f.error(with(text, "name = \"right\"", "name = \"right\"\ninterface = \"\"")) ==
+          "net.toml:36:13: host 'right': interface \"\" is not a network interface's name; valid: 1 to 15 characters, no '/' "
+          "or space, like \"lo\" or \"eth0\"");
+  }
+}
+
+TEST_CASE("the network's Cyclone domain and lease are integers in range") {
+  Fixture f;
+  const std::string text = on_two_hosts();
+  const std::string routing = "routing = \"store-and-forward\"";
+  const auto t = topology::parse(with(text, routing, routing + "\ndomain = 7\nlease_ms = 200"), "net.toml", f.r);
+  CHECK(t.domain == 7);
+  CHECK(t.lease_ms == 200);
+  CHECK(f.error(with(text, routing, routing + "\ndomain = 231")) == "net.toml:5:10: network: 'domain' = 231 is out of range; valid: 0 to 230");
+  CHECK(f.error(with(text, routing, routing + "\ndomain = 1.5")) == "net.toml:5:10: network: 'domain' must be an integer, found 1.5");
+  CHECK(f.error(with(text, routing, routing + "\nlease_ms = 0")) == "net.toml:5:12: network: 'lease_ms' = 0 is out of range; valid: 1 to 60000");
+  CHECK(f.error(with(text, routing, routing + "\nlease_ms = 60001")) ==
+        "net.toml:5:12: network: 'lease_ms' = 60001 is out of range; valid: 1 to 60000");
+}
+
+TEST_CASE("--address sets a host's address, or is refused in one line and changes nothing") {
+  Fixture f;
+  auto t = topology::parse(with(on_two_hosts(), "name = \"left\"", "name = \"left\"\naddress = \"10.0.0.1\"\nparticipant = 1"),
+                           "net.toml", f.r);
+  const auto refusal = [&](const std::vector<std::string>& a) -> std::string {
+    try {
+      topology::set_addresses(t, a);
+    } catch (const topology::Error& e) {
+      return e.what();
+    }
+    return "no error";
+  };
+  CHECK(refusal({"right192.0.2.7"}) == "--address \"right192.0.2.7\": expected HOST=ADDRESS, like vision=192.0.2.7");
+  CHECK(refusal({"=192.0.2.7"}) == "--address \"=192.0.2.7\": expected HOST=ADDRESS, like vision=192.0.2.7");
+  CHECK(refusal({"right="}) == "--address \"right=\": expected HOST=ADDRESS, like vision=192.0.2.7");
+  CHECK(refusal({"middle=192.0.2.7"}) == "--address \"middle=192.0.2.7\": unknown host 'middle'; known: left, right");
+  CHECK(refusal({"right=192.0.2.256"}) ==
+        "--address \"right=192.0.2.256\": \"192.0.2.256\" is not an IPv4 address; valid: a dotted quad like 192.0.2.7");
+  CHECK(refusal({"right=192.0.2.7", "right=192.0.2.8"}) == "--address \"right=192.0.2.8\": host 'right' is given an address twice");
+  // Both hosts at 10.0.0.1 with index 1 (left's given, right's by its place).
+  CHECK(refusal({"right=10.0.0.1"}) ==
+        "--address: hosts 'left' and 'right' both at 10.0.0.1 with participant index 1 (Cyclone's ports 7412 and 7413 for domain 0); "
+        "valid: a different address or participant index (0 to 119) for one of them");
+  CHECK(t.hosts[0].address == "10.0.0.1");
+  CHECK(t.hosts[1].address == "127.0.0.1");
+  CHECK(refusal({"left=192.0.2.7", "right=192.0.2.8"}) == "no error");
+  CHECK(t.hosts[0].address == "192.0.2.7");
+  CHECK(t.hosts[1].address == "192.0.2.8");
 }
