@@ -9,7 +9,7 @@
 // routing and buffers) and processes; what it is handed has been checked already.
 //
 // A network may span several hosts ([[host]] tables; a file without them is one host,
-// "local").
+// "local"); hosts compare fingerprints to refuse running different networks.
 #pragma once
 
 #include <cstdint>
@@ -151,8 +151,8 @@ struct ChannelSpec {
 };
 
 /// A host of a distributed run: an OS process that runs the processes of its processors
-/// (ProcessorSpec::host names it). Address and interface differ per deployment: the
-/// command line may set the address (set_addresses).
+/// (ProcessorSpec::host names it). Address and interface differ per deployment, so they
+/// are not part of the fingerprint; the command line may set the address (set_addresses).
 struct HostSpec {
   std::string name;
   std::string address = "127.0.0.1";  // IPv4, dotted quad
@@ -200,6 +200,12 @@ inline std::pair<int, int> cyclone_ports(int domain, int index) {
   const int p = 7400 + 250 * domain + 10 + 2 * index;
   return {p, p + 1};
 }
+
+/// 16 hex digits (FNV-1a, 64 bits) of what the network does: processors and their hosts,
+/// links, processes and parameters, channels, the scenario, the hosts' names, domain and
+/// lease; not comments, layout, key order, or hosts' addresses and interfaces. Hosts
+/// compare it to refuse running different topologies together.
+std::string fingerprint(const Topology& t);
 
 // ---- building -----------------------------------------------------------------------------
 

@@ -438,3 +438,119 @@ TEST_CASE("--address sets a host's address, or is refused in one line and change
   CHECK(t.hosts[0].address == "192.0.2.7");
   CHECK(t.hosts[1].address == "192.0.2.8");
 }
+
+// ---- the fingerprint ----------------------------------------------------------------------
+
+namespace {
+// Two processes on two hosts, each way through the processor between: a (left) <-> b, c (right).
+const std::string kTwoWay = R"(
+[network]
+routing = "store-and-forward"
+[[host]]
+name = "left"
+[[host]]
+name = "right"
+[[processor]]
+id = "a"
+host = "left"
+[[processor]]
+id = "b"
+host = "right"
+[[processor]]
+id = "c"
+host = "right"
+[[link]]
+a = "a:0"
+b = "b:0"
+[[link]]
+a = "b:1"
+b = "c:0"
+[[process]]
+name = "src"
+type = "source"
+processor = "a"
+params = { n = 3 }
+[[process]]
+name = "rel"
+type = "relay"
+processor = "c"
+[[process]]
+name = "dst"
+type = "sink"
+processor = "a"
+[[channel]]
+from = "src.out"
+to = "rel.in"
+[[channel]]
+from = "rel.out"
+to = "dst.in"
+buffer = "fifo:2"
+)";
+}  // namespace
+
+TEST_CASE("the fingerprint is what the network does, not how the file is written or where hosts are") {
+  Fixture f;
+  const auto print = [&](const std::string& text) { return topology::fingerprint(topology::parse(text, "net.toml", f.r)); };
+  const std::string base = print(kTwoWay);
+  CHECK(base.size() == 16);
+  CHECK(base.find_first_not_of("0123456789abcdef") == std::string::npos);
+  // The same network written otherwise: comments, spacing, key order, literal strings, a hex integer.
+  CHECK(print(R"(# two hosts
+[network]
+routing   =   'store-and-forward'   # the only way from a to c
+[[host]]
+name = "left"
+[[host]]
+name = "right"
+
+[[processor]]
+host = "left"
+id = "a"
+[[processor]]
+host = "right"
+id = "b"
+[[processor]]
+id = "c"
+host = "right"
+[[link]]
+b = "b:0"
+a = "a:0"
+[[link]]
+a = "b:1"
+b = "c:0"
+[[process]]
+type = "source"
+name = "src"
+params = { n = 0x3 }
+processor = "a"
+[[process]]
+name = "rel"
+processor = "c"
+type = "relay"
+[[process]]
+name = "dst"
+type = "sink"
+processor = "a"
+[[channel]]
+to = "rel.in"
+from = "src.out"
+[[channel]]
+buffer = "fifo:2"
+from = "rel.out"
+to = "dst.in"
+)") == base);
+  // Where the hosts are is the deployment's, not the network's.
+  CHECK(print(with(kTwoWay, "name = \"left\"", "name = \"left\"\naddress = \"192.0.2.7\"\ninterface = \"eth0\"")) == base);
+  CHECK(print(with(kTwoWay, "name = \"right\"", "name = \"right\"\nparticipant = 7")) == base);
+  auto t = topology::parse(kTwoWay, "net.toml", f.r);
+  topology::set_addresses(t, {"right=192.0.2.8"});
+  CHECK(topology::fingerprint(t) == base);
+  // What the network does changes it.
+  CHECK(print(with(kTwoWay, "n = 3", "n = 4")) != base);
+  CHECK(print(with(kTwoWay, "fifo:2", "fifo:3")) != base);
+  CHECK(print(with(kTwoWay, "b = \"b:0\"", "b = \"b:0\"\nlatency_us = 5")) != base);
+  CHECK(print(with(kTwoWay, "id = \"b\"\nhost = \"right\"", "id = \"b\"\nhost = \"left\"")) != base);
+  CHECK(print(with(kTwoWay, "routing = \"store-and-forward\"", "routing = \"store-and-forward\"\nlease_ms = 100")) != base);
+  CHECK(print(with(kTwoWay, "routing = \"store-and-forward\"", "routing = \"store-and-forward\"\ndomain = 1")) != base);
+  CHECK(print(kTwoWay + "[scenario]\n") == base);
+}
