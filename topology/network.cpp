@@ -48,11 +48,87 @@ bool Context::flag(const std::string& key, bool fallback) const {
   return n ? n->value<bool>().value() : fallback;
 }
 
+namespace {
+
+// The channel's name, as the network names it; hop i > 0 adds "#i".
+std::string channel_name(const ChannelSpec& c) {
+  return fmt::format("{}.{}->{}.{}", c.from_process, c.from_port, c.to_process, c.to_port);
+}
+std::string hop_name(const std::string& channel, std::size_t i) {
+  return i == 0 ? channel : fmt::format("{}#{}", channel, i);
+}
+
+// The (writer, reader) processors of each hop of a channel: the route's consecutive pairs,
+// or one hop from the writer's to the reader's processor (one processor, or a bus).
+std::vector<std::pair<std::string, std::string>> hops(const ChannelSpec& c, const std::string& reader_processor) {
+  const std::vector<std::string>& r = c.route;  // found by the loader
+  if (r.size() == 1) return {{r[0], reader_processor}};
+  std::vector<std::pair<std::string, std::string>> out;
+  for (std::size_t i = 0; i + 1 < r.size(); ++i) out.emplace_back(r[i], r[i + 1]);
+  return out;
+}
+
+std::string link_label(const LinkSpec& l) { return fmt::format("{}:{}-{}:{}", l.a, l.port_a, l.b, l.port_b); }
+
+// What the builders need to look up by name, made once.
+struct Index {
+  std::map<std::string, const ProcessSpec*> process;
+  std::map<std::string, std::string> host_of;  // processor -> host
+  std::map<std::pair<std::string, std::string>, const LinkSpec*> link;  // both directions; the first link joining them
+  explicit Index(const Topology& t) {
+    for (const auto& p : t.processes) process[p.name] = &p;
+    for (const auto& p : t.processors) host_of[p.id] = p.host;
+    for (const auto& l : t.links) {
+      link.try_emplace({l.a, l.b}, &l);
+      link.try_emplace({l.b, l.a}, &l);
+    }
+  }
+};
+
+std::vector<Crossing> all_crossings(const Topology& t, const Index& x) {
+  std::vector<Crossing> out;
+  for (const auto& c : t.channels) {
+    const std::string name = channel_name(c);
+    const auto hs = hops(c, x.process.at(c.to_process)->processor);
+    for (std::size_t i = 0; i < hs.size(); ++i) {
+      const auto& [w, r] = hs[i];
+      const std::string& wh = x.host_of.at(w);
+      const std::string& rh = x.host_of.at(r);
+      if (wh == rh) continue;
+      const auto l = c.route.size() > 1 ? x.link.find({w, r}) : x.link.end();
+      out.push_back({static_cast<std::uint32_t>(out.size()), hop_name(name, i), wh, rh, w, r,
+                     l == x.link.end() ? "" : link_label(*l->second), false});
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<Crossing> crossings(const Topology& t) { return all_crossings(t, Index(t)); }
+
 Network::Network(csp::Kernel& k, const Topology& t, const Registry& r, void* user)
     : Network([&k](const std::string&) -> csp::Kernel& { return k; }, t, r, user) {}
 
 Network::Network(const std::function<csp::Kernel&(const std::string&)>& kernel_of, const Topology& t,
-                 const Registry& r, void* user) {
+                 const Registry& r, void* user, const HostShare* share) {
+  const Index x(t);
+  if (share) {
+    std::vector<std::string> known;
+    for (const auto& h : t.hosts) known.push_back(h.name);
+    if (known.empty()) known.push_back(kLocalHost);
+    if (std::find(known.begin(), known.end(), share->host) == known.end()) {
+      throw std::invalid_argument(fmt::format("Network: building the share of unknown host '{}'; known: {}", shown(share->host), join(known)));
+    }
+    if (!share->remote) throw std::invalid_argument(fmt::format("Network: the share of host '{}' has no remote function", share->host));
+  }
+  // Whether a processor's processes run here: all of them without a share.
+  auto here = [&](const std::string& processor) { return !share || x.host_of.at(processor) == share->host; };
+  // Every crossing of the whole network, numbered alike on every host; a cursor follows
+  // the hops below, which meet them in the same order.
+  const std::vector<Crossing> all = share ? all_crossings(t, x) : std::vector<Crossing>{};
+  std::size_t next_crossing = 0;
+
   std::map<std::string, csp::Kernel*> kernels;
   for (const auto& p : t.processors) {
     csp::Kernel& k = kernel_of(p.id);
@@ -67,8 +143,6 @@ Network::Network(const std::function<csp::Kernel&(const std::string&)>& kernel_o
     between.try_emplace({l.a, l.b}, &link);
     between.try_emplace({l.b, l.a}, &link);
   }
-  std::map<std::string, const ProcessSpec*> by_name;
-  for (const auto& p : t.processes) by_name[p.name] = &p;
   std::map<std::string, Context> contexts;
   for (const auto& p : t.processes) {
     Context& c = contexts[p.name];
@@ -77,38 +151,49 @@ Network::Network(const std::function<csp::Kernel&(const std::string&)>& kernel_o
     c.user_ = user;
   }
   for (const auto& c : t.channels) {
-    const ProcessSpec& from = *by_name.at(c.from_process);
-    const ProcessSpec& to = *by_name.at(c.to_process);
+    const ProcessSpec& from = *x.process.at(c.from_process);
+    const ProcessSpec& to = *x.process.at(c.to_process);
     const PortDecl* decl = nullptr;
     for (const auto& d : r.find(from.type)->ports) {
       if (d.name == c.from_port) decl = &d;
     }
     const MessageType& m = *decl->type;
-    const std::string name = fmt::format("{}.{}->{}.{}", c.from_process, c.from_port, c.to_process, c.to_port);
-    const std::vector<std::string>& hops = c.route;  // found by the loader
+    const std::string name = channel_name(c);
+    const auto hs = hops(c, to.processor);
     csp::ChannelCore* first = nullptr;
-    csp::ChannelCore* last = nullptr;
-    for (std::size_t i = 0; i + 1 < hops.size() || (hops.size() == 1 && i == 0); ++i) {
-      csp::Link* link = nullptr;
-      if (hops.size() > 1) {
-        auto it = between.find({hops[i], hops[i + 1]});
-        link = it == between.end() ? nullptr : it->second;
+    csp::ChannelCore* last = nullptr;  // the previous hop's channel; nullptr if not created here
+    for (std::size_t i = 0; i < hs.size(); ++i) {
+      const auto& [writer, reader] = hs[i];
+      const Crossing* crossing = share && x.host_of.at(writer) != x.host_of.at(reader) ? &all.at(next_crossing++) : nullptr;
+      csp::ChannelCore* ch = nullptr;
+      if (here(writer) || here(reader)) {  // a hop wholly on other hosts is not made
+        csp::Link* link = nullptr;
+        if (c.route.size() > 1) {
+          auto it = between.find({writer, reader});
+          link = it == between.end() ? nullptr : it->second;
+        }
+        channels_.push_back(m.make_channel(hop_name(name, i), link));
+        ch = channels_.back().get();
+        if (crossing) {
+          Crossing mine = *crossing;
+          mine.writes_here = here(writer);
+          csp::Remote* remote = share->remote(mine);
+          if (!remote) throw std::invalid_argument(fmt::format("Network: no Remote for crossing {} ({})", mine.id, mine.name));
+          ch->set_remote(remote, *kernels.at(mine.writes_here ? writer : reader), mine.writes_here);
+          crossings_.push_back(std::move(mine));
+        } else {
+          ch->set_kernels(kernels.at(writer), kernels.at(reader));
+        }
       }
-      channels_.push_back(m.make_channel(i == 0 ? name : fmt::format("{}#{}", name, i), link));
-      csp::ChannelCore* ch = channels_.back().get();
-      const std::string& writer = hops[i];
-      const std::string& reader = hops.size() > 1 ? hops[i + 1] : to.processor;
-      ch->set_kernels(kernels.at(writer), kernels.at(reader));
-      if (last) {  // a store-and-forward hop on processor hops[i]
-        kernels.at(hops[i])->spawn(processor(hops[i]), m.forward(last, ch).at(csp::Priority::high),
-                                   fmt::format("forward {} on {}", name, hops[i]));
+      if (i > 0 && here(writer)) {  // a store-and-forward hop on the processor between
+        kernels.at(writer)->spawn(processor(writer), m.forward(last, ch).at(csp::Priority::high),
+                                  fmt::format("forward {} on {}", name, writer));
         ++processes_;
       }
-      if (!first) first = ch;
+      if (i == 0) first = ch;
       last = ch;
-      if (hops.size() == 1) break;
     }
-    if (c.buffer != ChannelSpec::Buffer::none) {
+    if (c.buffer != ChannelSpec::Buffer::none && here(to.processor)) {
       channels_.push_back(m.make_channel(name + " (buffered)", nullptr));
       csp::ChannelCore* out = channels_.back().get();
       csp::Process b = c.buffer == ChannelSpec::Buffer::overwrite ? m.overwrite(last, out)
@@ -121,7 +206,9 @@ Network::Network(const std::function<csp::Kernel&(const std::string&)>& kernel_o
     contexts[c.from_process].ports_[c.from_port] = first;
     contexts[c.to_process].ports_[c.to_port] = last;
   }
+  if (next_crossing != all.size()) throw std::logic_error("Network: the crossings and the hops disagree (a bug)");
   for (const auto& p : t.processes) {
+    if (!here(p.processor)) continue;
     Context& c = contexts[p.name];
     csp::Kernel& k = *kernels.at(p.processor);
     k.spawn(processor(p.processor), r.find(p.type)->make(c).at(p.priority), p.name);
@@ -142,6 +229,21 @@ std::string summary(const Topology& t) {
   for (const auto& q : t.processes) procs[q.processor].push_back(q.name);
   for (const auto& p : t.processors) {
     s += fmt::format("  {:<6} {:<5} links [{}]  processes [{}]\n", shown(p.id), p.kind, join(links[p.id]), join(procs[p.id]));
+  }
+  if (t.hosts.empty()) return s;
+  s += fmt::format("{} hosts, domain {}, lease {} ms:\n", t.hosts.size(), t.domain, t.lease_ms);
+  std::unordered_map<std::string_view, std::vector<std::string>> on;
+  for (const auto& p : t.processors) on[p.host].push_back(p.id);
+  for (const auto& h : t.hosts) {
+    const auto [port, _] = cyclone_ports(t.domain, h.participant);
+    s += fmt::format("  {:<10} {}{} participant {} (ports {}, {})  processors [{}]\n", h.name, h.address,
+                     h.interface.empty() ? "" : " on " + shown(h.interface), h.participant, port, port + 1, join(on[h.name]));
+  }
+  const std::vector<Crossing> xs = crossings(t);
+  s += fmt::format("{} channels between hosts:\n", xs.size());
+  for (const auto& c : xs) {
+    s += fmt::format("  {:>3} {}: {} ({}) -> {} ({}){}\n", c.id, shown(c.name), c.writer_processor, c.writer_host,
+                     c.reader_processor, c.reader_host, c.link.empty() ? "" : ", link " + c.link);
   }
   return s;
 }

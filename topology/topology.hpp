@@ -9,7 +9,9 @@
 // routing and buffers) and processes; what it is handed has been checked already.
 //
 // A network may span several hosts ([[host]] tables; a file without them is one host,
-// "local"); hosts compare fingerprints to refuse running different networks.
+// "local"). Every host builds the whole network's processors and links but starts only
+// its own processes (HostShare); each channel hop between processors of two hosts is a
+// Crossing, numbered the same on every host, whose far end is a csp::Remote.
 #pragma once
 
 #include <cstdint>
@@ -25,6 +27,7 @@
 #include <toml++/toml.h>
 
 #include "csp/csp.hpp"
+#include "csp/remote.hpp"
 #include "topology/text.hpp"
 
 namespace topology {
@@ -203,8 +206,9 @@ inline std::pair<int, int> cyclone_ports(int domain, int index) {
 
 /// 16 hex digits (FNV-1a, 64 bits) of what the network does: processors and their hosts,
 /// links, processes and parameters, channels, the scenario, the hosts' names, domain and
-/// lease; not comments, layout, key order, or hosts' addresses and interfaces. Hosts
-/// compare it to refuse running different topologies together.
+/// lease; not comments, layout, key order, the network's name, or hosts' addresses,
+/// interfaces and participant indices. Hosts compare it to refuse running different
+/// topologies together.
 std::string fingerprint(const Topology& t);
 
 // ---- building -----------------------------------------------------------------------------
@@ -240,6 +244,27 @@ class Context {
   void* user_ = nullptr;
 };
 
+/// One channel hop between processors of different hosts, as both hosts see it.
+struct Crossing {
+  std::uint32_t id = 0;  // the same on every host: its index among all crossings (channels in file order, hops in route order)
+  std::string name;      // the hop's channel's name, as the Network names it
+  std::string writer_host, reader_host;
+  std::string writer_processor, reader_processor;
+  std::string link;      // the link's label ("00:0-20:0") if the hop runs over a link, else ""
+  bool writes_here = false;  // this host has the writing end
+};
+
+/// Every crossing of a topology, in id order (writes_here false).
+std::vector<Crossing> crossings(const Topology& t);
+
+/// Which host's share of a network to build, and how to reach the others.
+struct HostShare {
+  std::string host;
+  /// The far end of a crossing; called once for each crossing this host has an end of,
+  /// in id order. The Remote must outlive the Network's run.
+  std::function<csp::Remote*(const Crossing&)> remote;
+};
+
 /// A topology instantiated on a kernel: owns the channels.
 class Network {
  public:
@@ -248,8 +273,18 @@ class Network {
   /// Creates each processor, and the processes placed on it, in the kernel
   /// `kernel_of(processor id)` (kernels run by different threads: csp/threads.hpp).
   /// Channels between processors of different kernels cross threads.
+  ///
+  /// With a `share`, only that host's share: every processor and link is created (a link's
+  /// model needs both ends; a processor of another host runs nothing), but only the
+  /// processes on this host's processors start, forwarders and buffers included. A hop
+  /// between this host and another is created with `share->remote` as its far end
+  /// (ChannelCore::set_remote); a hop wholly on other hosts is not created. Throws
+  /// std::invalid_argument if the host is not the topology's.
   Network(const std::function<csp::Kernel&(const std::string&)>& kernel_of, const Topology& t, const Registry& r,
-          void* user);
+          void* user, const HostShare* share = nullptr);
+
+  /// The crossings this host has an end of, in id order (none without a share).
+  const std::vector<Crossing>& crossings() const { return crossings_; }
 
   /// Channels created, including forwarding hops and buffers.
   std::size_t channel_count() const { return channels_.size(); }
@@ -258,6 +293,7 @@ class Network {
 
  private:
   std::vector<std::unique_ptr<csp::ChannelCore>> channels_;
+  std::vector<Crossing> crossings_;
   std::size_t processes_ = 0;
 };
 
@@ -268,7 +304,8 @@ void check_keys(const toml::table& t, std::vector<std::string> known, const std:
 /// "a, b, c" (or "(none)"; the first 20, then how many more), each name as shown().
 std::string join(const std::vector<std::string>& v);
 
-/// A one-paragraph summary of a topology (for `patchpanel topo`).
+/// A one-paragraph summary of a topology (for `patchpanel topo`): its processors, and with
+/// several hosts each host's processors and the crossings between them.
 std::string summary(const Topology& t);
 /// Graphviz DOT: processors as clusters of their processes, links as edges (Figure 4).
 std::string dot(const Topology& t, const Registry& r);

@@ -3,7 +3,7 @@
 // Each input is a topology file. It goes through everything `patchpanel topo` and
 // `patchpanel run` do before the first process runs: parse and validate against the
 // juggler's registry, then, once accepted, the summary and the DOT, the scenario, and
-// the network built on a kernel (processes created, none run).
+// the network built on a kernel (processes created, none run), and each host's share of it.
 //
 // A refusal by the loader is its job, not a finding: topology::Error from parse(), a
 // message starting with the file's name. Everything else is a finding: a crash, a
@@ -64,8 +64,22 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     (void)topology::dot(t, registry);
     auto run = std::make_unique<nodes::JugglerRun>();
     run->scenario = nodes::scenario_from(t, /*seed=*/1);
+    (void)topology::fingerprint(t);
     csp::Kernel k(/*seed=*/1);
     topology::Network net(k, t, registry, run.get());
+    // Each host's share, its crossings' far ends a Remote that does nothing.
+    struct Nowhere final : csp::Remote {
+      void send(std::span<const std::uint8_t>, csp::Time, std::uint64_t) override {}
+      void acknowledge(csp::Time, std::uint64_t) override {}
+      void poison() override {}
+    } nowhere;
+    for (const topology::HostSpec& h : t.hosts) {
+      auto host_run = std::make_unique<nodes::JugglerRun>();
+      host_run->scenario = run->scenario;
+      csp::Kernel hk(/*seed=*/1);
+      const topology::HostShare share{h.name, [&](const topology::Crossing&) -> csp::Remote* { return &nowhere; }};
+      topology::Network part([&](const std::string&) -> csp::Kernel& { return hk; }, t, registry, host_run.get(), &share);
+    }
   } catch (const topology::Error& e) {
     std::fprintf(stderr, "topology_fuzz: the loader accepted a file that building refused: %s\n", e.what());
     std::abort();

@@ -554,3 +554,125 @@ to = "dst.in"
   CHECK(print(with(kTwoWay, "routing = \"store-and-forward\"", "routing = \"store-and-forward\"\ndomain = 1")) != base);
   CHECK(print(kTwoWay + "[scenario]\n") == base);
 }
+
+// ---- one host's share ---------------------------------------------------------------------
+
+namespace {
+// A far end that does nothing: the share is built, not run.
+struct FakeRemote final : csp::Remote {
+  void send(std::span<const std::uint8_t>, csp::Time, std::uint64_t) override {}
+  void acknowledge(csp::Time, std::uint64_t) override {}
+  void poison() override {}
+};
+
+// One host's share of kTwoWay on one kernel, and the crossings its remote function saw.
+struct Share {
+  csp::Kernel kernel;
+  FakeRemote remote;
+  std::vector<topology::Crossing> asked;
+  std::unique_ptr<topology::Network> net;
+  Share(const topology::Topology& t, const topology::Registry& r, const std::string& host) {
+    const topology::HostShare share{host, [this](const topology::Crossing& c) -> csp::Remote* {
+                                      asked.push_back(c);
+                                      return &remote;
+                                    }};
+    net = std::make_unique<topology::Network>([this](const std::string&) -> csp::Kernel& { return kernel; }, t, r, nullptr, &share);
+  }
+  ~Share() { net.reset(); }  // the channels go before the kernel
+};
+}  // namespace
+
+TEST_CASE("a host's share starts only its own processes, and both hosts number the crossings alike") {
+  Fixture f;
+  const auto t = topology::parse(kTwoWay, "net.toml", f.r);
+  const auto all = topology::crossings(t);
+  REQUIRE(all.size() == 2);
+  CHECK(all[0].id == 0);
+  CHECK(all[0].name == "src.out->rel.in");
+  CHECK(all[0].writer_host == "left");
+  CHECK(all[0].reader_host == "right");
+  CHECK(all[0].writer_processor == "a");
+  CHECK(all[0].reader_processor == "b");
+  CHECK(all[0].link == "a:0-b:0");
+  CHECK(all[1].id == 1);
+  CHECK(all[1].name == "rel.out->dst.in#1");  // the second hop, from the forwarder on b
+  CHECK(all[1].writer_processor == "b");
+  CHECK(all[1].reader_processor == "a");
+
+  Share left(t, f.r, "left");
+  Share right(t, f.r, "right");
+  // left: src, dst and dst's buffer; right: rel and a forwarder on b for each channel.
+  CHECK(left.kernel.live_processes() == 3);
+  CHECK(left.net->process_count() == 3);
+  CHECK(right.kernel.live_processes() == 3);
+  CHECK(right.net->process_count() == 3);
+  // left: the two crossing hops and the buffer's output; right: all four hops.
+  CHECK(left.net->channel_count() == 3);
+  CHECK(right.net->channel_count() == 4);
+  // Every processor is on both kernels, and every link.
+  CHECK(left.kernel.links().size() == 2);
+  CHECK(right.kernel.links().size() == 2);
+  for (Share* s : {&left, &right}) {
+    CAPTURE(s == &left ? "left" : "right");
+    REQUIRE(s->asked.size() == 2);
+    REQUIRE(s->net->crossings().size() == 2);
+    for (std::size_t i = 0; i < 2; ++i) {
+      CHECK(s->asked[i].id == all[i].id);
+      CHECK(s->asked[i].name == all[i].name);
+      CHECK(s->net->crossings()[i].id == all[i].id);
+      CHECK(s->net->crossings()[i].writes_here == s->asked[i].writes_here);
+    }
+  }
+  CHECK(left.asked[0].writes_here);
+  CHECK_FALSE(left.asked[1].writes_here);
+  CHECK_FALSE(right.asked[0].writes_here);
+  CHECK(right.asked[1].writes_here);
+}
+
+TEST_CASE("a hop wholly on other hosts is not made, and without a share every host's processes run together") {
+  Fixture f;
+  // A third host "far" holding c: rel runs there, and the hops b-c are right's and far's alone.
+  std::string text = with(kTwoWay, "id = \"c\"\nhost = \"right\"", "id = \"c\"\nhost = \"far\"");
+  text = with(text, "name = \"right\"", "name = \"right\"\n[[host]]\nname = \"far\"");
+  const auto t = topology::parse(text, "net.toml", f.r);
+  CHECK(topology::crossings(t).size() == 4);  // a-b and b-c, each way
+  {
+    Share left(t, f.r, "left");
+    CHECK(left.net->channel_count() == 3);  // a-b each way, and dst's buffer
+    CHECK(left.asked.size() == 2);
+    CHECK(left.asked[0].id == 0);
+    CHECK(left.asked[1].id == 3);
+    Share right(t, f.r, "right");
+    CHECK(right.net->channel_count() == 4);
+    CHECK(right.kernel.live_processes() == 2);  // the two forwarders on b
+    CHECK(right.asked.size() == 4);
+  }
+  csp::Kernel k;
+  topology::Network net(k, t, f.r, nullptr);
+  CHECK(net.crossings().empty());
+  CHECK(net.process_count() == 6);  // src, rel, dst, two forwarders, the buffer
+  k.run();
+  CHECK(f.got == std::vector<int>{100, 101, 102});
+}
+
+TEST_CASE("a share of an unknown host is refused, naming the known ones") {
+  Fixture f;
+  const auto t = topology::parse(kTwoWay, "net.toml", f.r);
+  csp::Kernel k;
+  FakeRemote remote;
+  const topology::HostShare share{"middle", [&](const topology::Crossing&) -> csp::Remote* { return &remote; }};
+  CHECK_THROWS_WITH_AS(topology::Network([&](const std::string&) -> csp::Kernel& { return k; }, t, f.r, nullptr, &share),
+                       "Network: building the share of unknown host 'middle'; known: left, right", std::invalid_argument);
+}
+
+TEST_CASE("the summary lists each host's processors and the channels between hosts") {
+  Fixture f;
+  const std::string s = topology::summary(topology::parse(kTwoWay, "net.toml", f.r));
+  CAPTURE(s);
+  CHECK(s.find("2 hosts, domain 0, lease 50 ms:\n") != std::string::npos);
+  CHECK(s.find("  left       127.0.0.1 participant 0 (ports 7410, 7411)  processors [a]\n") != std::string::npos);
+  CHECK(s.find("  right      127.0.0.1 participant 1 (ports 7412, 7413)  processors [b, c]\n") != std::string::npos);
+  CHECK(s.find("2 channels between hosts:\n") != std::string::npos);
+  CHECK(s.find("    0 src.out->rel.in: a (left) -> b (right), link a:0-b:0\n") != std::string::npos);
+  CHECK(s.find("    1 rel.out->dst.in#1: b (right) -> a (left), link a:0-b:0\n") != std::string::npos);
+}
