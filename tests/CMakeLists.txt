@@ -84,5 +84,7 @@ add_test(NAME "topology/every broken file of the corpus gives its one line, from
 add_test(NAME "topology/every invalid mutation of yale_juggler.toml is refused in one line naming the file"
   COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/topology/mutation_test.py $<TARGET_FILE:patchpanel>
           ${PROJECT_SOURCE_DIR}/topology/yale_juggler.toml ${CMAKE_CURRENT_BINARY_DIR}/mutations)
+add_test(NAME "topology/the three-host juggler file is the Figure 4 file on three hosts, and topo accepts it"
+  COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/topology/hosts_file_test.py $<TARGET_FILE:patchpanel> ${PROJECT_SOURCE_DIR}/topology)
 set_tests_properties("topology/every broken file of the corpus gives its one line, from topo and from run"
   "topology/every invalid mutation of yale_juggler.toml is refused in one line naming the file" PROPERTIES TIMEOUT 120)
