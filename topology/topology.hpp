@@ -7,19 +7,27 @@
 // Every error is one line: file:line:col, what was expected, what was found, and the
 // valid choices. A Network then creates the kernel's processors, links, channels (with
 // routing and buffers) and processes; what it is handed has been checked already.
+//
+// A network may span several hosts ([[host]] tables; a file without them is one host,
+// "local"). Every host builds the whole network's processors and links but starts only
+// its own processes (HostShare); each channel hop between processors of two hosts is a
+// Crossing, numbered the same on every host, whose far end is a csp::Remote.
 #pragma once
 
+#include <cstdint>
 #include <functional>
 #include <map>
 #include <memory>
 #include <stdexcept>
 #include <string>
 #include <typeindex>
+#include <utility>
 #include <vector>
 
 #include <toml++/toml.h>
 
 #include "csp/csp.hpp"
+#include "csp/remote.hpp"
 #include "topology/text.hpp"
 
 namespace topology {
@@ -36,6 +44,8 @@ struct Where {
 class Error : public std::runtime_error {
  public:
   Error(const Where& w, const std::string& msg) : std::runtime_error(one_line(w.str() + ": " + msg)) {}
+  /// Bad input that is not in the file (a command-line option): the message alone.
+  explicit Error(const std::string& msg) : std::runtime_error(one_line(msg)) {}
 };
 
 // ---- process types ----------------------------------------------------------------------
@@ -143,11 +153,32 @@ struct ChannelSpec {
   Where where;
 };
 
+/// A host of a distributed run: an OS process that runs the processes of its processors
+/// (ProcessorSpec::host names it). Address and interface differ per deployment, so they
+/// are not part of the fingerprint; the command line may set the address (set_addresses).
+struct HostSpec {
+  std::string name;
+  std::string address = "127.0.0.1";  // IPv4, dotted quad
+  std::string interface;               // a network interface for Cyclone DDS; "": Cyclone's choice
+  int participant = 0;                 // Cyclone's participant index, 0 to kMaxParticipant
+  Where where;
+};
+
+/// The name every processor's host has in a file without [[host]] tables.
+inline const std::string kLocalHost = "local";
+/// The most Cyclone DDS domain id (its unicast ports must fit 16 bits).
+inline constexpr int kMaxDomain = 230;
+/// The most Cyclone DDS participant index.
+inline constexpr int kMaxParticipant = 119;
+
 /// A validated network.
 struct Topology {
   std::string file;
   std::string name;
   bool strict_routing = true;
+  int domain = 0;      // Cyclone DDS domain id, 0 to kMaxDomain
+  int lease_ms = 50;   // each host's liveliness lease, 1 to 60000 ms
+  std::vector<HostSpec> hosts;  // empty: one host, kLocalHost
   std::vector<ProcessorSpec> processors;
   std::vector<LinkSpec> links;
   std::vector<ProcessSpec> processes;
@@ -160,6 +191,25 @@ struct Topology {
 Topology load(const std::string& path, const Registry& registry);
 /// The same from text (for tests); `name` stands for the file in messages.
 Topology parse(const std::string& text, const std::string& name, const Registry& registry);
+
+/// Sets hosts' addresses from the command line's `--address HOST=ADDRESS` (each given at
+/// most once), then checks again that no two hosts share an address and participant
+/// index; throws Error (a message without a file place) and changes nothing then.
+void set_addresses(Topology& t, const std::vector<std::string>& assignments);
+
+/// Cyclone DDS's two unicast ports of participant `index` in `domain`:
+/// 7400 + 250 domain + 10 + 2 index, and the next.
+inline std::pair<int, int> cyclone_ports(int domain, int index) {
+  const int p = 7400 + 250 * domain + 10 + 2 * index;
+  return {p, p + 1};
+}
+
+/// 16 hex digits (FNV-1a, 64 bits) of what the network does: processors and their hosts,
+/// links, processes and parameters, channels, the scenario, the hosts' names, domain and
+/// lease; not comments, layout, key order, the network's name, or hosts' addresses,
+/// interfaces and participant indices. Hosts compare it to refuse running different
+/// topologies together.
+std::string fingerprint(const Topology& t);
 
 // ---- building -----------------------------------------------------------------------------
 
@@ -194,6 +244,27 @@ class Context {
   void* user_ = nullptr;
 };
 
+/// One channel hop between processors of different hosts, as both hosts see it.
+struct Crossing {
+  std::uint32_t id = 0;  // the same on every host: its index among all crossings (channels in file order, hops in route order)
+  std::string name;      // the hop's channel's name, as the Network names it
+  std::string writer_host, reader_host;
+  std::string writer_processor, reader_processor;
+  std::string link;      // the link's label ("00:0-20:0") if the hop runs over a link, else ""
+  bool writes_here = false;  // this host has the writing end
+};
+
+/// Every crossing of a topology, in id order (writes_here false).
+std::vector<Crossing> crossings(const Topology& t);
+
+/// Which host's share of a network to build, and how to reach the others.
+struct HostShare {
+  std::string host;
+  /// The far end of a crossing; called once for each crossing this host has an end of,
+  /// in id order. The Remote must outlive the Network's run.
+  std::function<csp::Remote*(const Crossing&)> remote;
+};
+
 /// A topology instantiated on a kernel: owns the channels.
 class Network {
  public:
@@ -202,8 +273,18 @@ class Network {
   /// Creates each processor, and the processes placed on it, in the kernel
   /// `kernel_of(processor id)` (kernels run by different threads: csp/threads.hpp).
   /// Channels between processors of different kernels cross threads.
+  ///
+  /// With a `share`, only that host's share: every processor and link is created (a link's
+  /// model needs both ends; a processor of another host runs nothing), but only the
+  /// processes on this host's processors start, forwarders and buffers included. A hop
+  /// between this host and another is created with `share->remote` as its far end
+  /// (ChannelCore::set_remote); a hop wholly on other hosts is not created. Throws
+  /// std::invalid_argument if the host is not the topology's.
   Network(const std::function<csp::Kernel&(const std::string&)>& kernel_of, const Topology& t, const Registry& r,
-          void* user);
+          void* user, const HostShare* share = nullptr);
+
+  /// The crossings this host has an end of, in id order (none without a share).
+  const std::vector<Crossing>& crossings() const { return crossings_; }
 
   /// Channels created, including forwarding hops and buffers.
   std::size_t channel_count() const { return channels_.size(); }
@@ -212,6 +293,7 @@ class Network {
 
  private:
   std::vector<std::unique_ptr<csp::ChannelCore>> channels_;
+  std::vector<Crossing> crossings_;
   std::size_t processes_ = 0;
 };
 
@@ -222,7 +304,8 @@ void check_keys(const toml::table& t, std::vector<std::string> known, const std:
 /// "a, b, c" (or "(none)"; the first 20, then how many more), each name as shown().
 std::string join(const std::vector<std::string>& v);
 
-/// A one-paragraph summary of a topology (for `patchpanel topo`).
+/// A one-paragraph summary of a topology (for `patchpanel topo`): its processors, and with
+/// several hosts each host's processors and the crossings between them.
 std::string summary(const Topology& t);
 /// Graphviz DOT: processors as clusters of their processes, links as edges (Figure 4).
 std::string dot(const Topology& t, const Registry& r);
