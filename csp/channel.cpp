@@ -214,6 +214,9 @@ void ChannelCore::check_reader_end_slow(const ProcessState& p) {
     throw std::logic_error(fmt::format("read on channel '{}': reader and writer are both on processor '{}'",
                                        name_, p.processor_->name()));
   }
+  // Between hosts the writer's direction is known here only from the reader's side; the
+  // acknowledgement goes back against it.
+  if (remote_) dir_ = 1 - d;
   if (crosses_kernels() || dir_ >= 0) reader_checked_ = p.processor_;
 }
 

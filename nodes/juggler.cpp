@@ -354,6 +354,7 @@ Process actuator(In<TorqueCommand> command, In<JointSample> sensor, Out<JointSam
     if (!off && run->emergency_stop.load(std::memory_order_acquire)) {
       off = true;
       rec.torque_off = true;
+      rec.torque_off_at = co_await csp::now();
     }
     const csp::Time now = co_await csp::now();
     double tau = off ? 0.0 : std::clamp(cmd.tau, -limit, limit);

@@ -83,6 +83,7 @@ struct LoggerRecord {
 struct ActuatorRecord {
   std::uint64_t interlock_trips = 0;
   bool torque_off = false;  // gone torque-off on the emergency stop line
+  csp::Time torque_off_at = 0;  // when, by its own clock
 };
 
 /// The records of one host's processes, by process name.

@@ -183,6 +183,10 @@ ordered_json to_json(const HostRecord& h) {
   for (const auto& [id, x] : h.processor_load) entries.emplace_back(id, x);
   host["processor_load"] = std::move(load);
   host["process_timing"] = h.process_timing;
+  if (!h.host_name.empty()) {
+    host["name"] = h.host_name;
+    host["distributed"] = h.distributed;
+  }
   j["host"] = std::move(host);
   ordered_json procs = ordered_json::object();
   const nodes::Records& rs = h.records;
@@ -200,7 +204,10 @@ ordered_json to_json(const HostRecord& h) {
                    {"control_q_ref", received_json(l.control_q_ref)}};
   }
   for (const auto& [name, a] : rs.actuators) {
-    procs[name] = {{"type", "actuator"}, {"interlock_trips", a.interlock_trips}, {"torque_off", a.torque_off}};
+    procs[name] = {{"type", "actuator"},
+                   {"interlock_trips", a.interlock_trips},
+                   {"torque_off", a.torque_off},
+                   {"torque_off_at_s", csp::seconds(a.torque_off_at)}};
   }
   j["processes"] = std::move(procs);
   return j;
@@ -254,6 +261,10 @@ HostRecord read_host_record(const std::string& path) {
   }
   // Kept as it is, in the file's order: the summary copies it.
   h.process_timing = r.object(host, "host", "process_timing");
+  if (host.contains("name")) {
+    h.host_name = r.text(host, "host", "name");
+    h.distributed = r.object(host, "host", "distributed");
+  }
   for (const auto& [name, p] : r.object(j, "", "processes").items()) {
     const std::string w = "processes." + name;
     const std::string type = r.text(p, w, "type");
@@ -276,6 +287,7 @@ HostRecord read_host_record(const std::string& path) {
       nodes::ActuatorRecord& a = rs.actuators[name];
       a.interlock_trips = r.count(p, w, "interlock_trips");
       a.torque_off = r.flag(p, w, "torque_off");
+      a.torque_off_at = csp::from_seconds(r.number(p, w, "torque_off_at_s"));
     } else {
       r.fail(w + ".type", fmt::format("'{}' is not a process that records; known: actuator, feedback, logger, plant",
                                       topology::shown(type)));

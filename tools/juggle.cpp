@@ -21,6 +21,7 @@
 
 #include "csp/realtime.hpp"
 #include "csp/threads.hpp"
+#include "distributed.hpp"
 #include "host_record.hpp"
 #include "nodes/juggler.hpp"
 #include "output.hpp"
@@ -39,6 +40,13 @@ void on_signal(int) {
   if (g_kernel) g_kernel->request_stop();
 }
 
+int interrupted_start() {
+  fmt::print(stderr, "patchpanel: interrupted before the run started; nothing ran\n");
+  return 130;
+}
+
+}  // namespace
+
 // Every command that loads a file catches SIGINT and SIGTERM first: one that comes
 // while the file is read or the network built ends the command in one line, not by
 // the signal.
@@ -49,12 +57,7 @@ void catch_signals() {
   std::signal(SIGTERM, on_signal);
 }
 
-int interrupted_start() {
-  fmt::print(stderr, "patchpanel: interrupted before the run started; nothing ran\n");
-  return 130;
-}
-
-}  // namespace
+bool interrupted() { return g_interrupted != 0; }
 
 void check_writable(const std::string& path, const std::string& option) {
   Output test(path, option);
@@ -81,8 +84,14 @@ int run(const RunOptions& o) {
       if (p.type == "observer") p.params.insert_or_assign("predictor", false);
     }
   }
-  const std::size_t n_kernels =
-      realtime ? (o.threads == 0 ? topo.processors.size() : std::min<std::size_t>(o.threads, topo.processors.size())) : 1;
+  // A node: this host's share of a distributed run, on the wall clock.
+  const bool distributed = !o.host.empty();
+  if (distributed && !realtime) throw UsageError("node: a distributed run is on the wall clock (--clock realtime)");
+  std::unique_ptr<Distribution> dist;
+  if (distributed) dist = std::make_unique<Distribution>(topo, DistributedOptions{o.host, o.addresses, o.wait_s});
+  auto here = [&](const topology::ProcessorSpec& p) { return !dist || dist->local(p.id); };
+  const std::size_t n_here = static_cast<std::size_t>(std::count_if(topo.processors.begin(), topo.processors.end(), here));
+  const std::size_t n_kernels = realtime ? (o.threads == 0 ? n_here : std::min<std::size_t>(o.threads, n_here)) : 1;
   if (n_kernels > 1 && !o.trace_path.empty()) throw UsageError("--trace: a trace needs one thread; add --threads 1");
   // Every output is opened now, so that a bad path costs no run.
   Output summary_file(o.summary_path, "--summary-json");
@@ -96,18 +105,16 @@ int run(const RunOptions& o) {
   for (const auto& i : o.impulses) run->scenario.perturbations.push_back({i[0], sim::Vec3(i[1], i[2], i[3])});
   // The log is made after the run from the records (tools/report.hpp); its streams are
   // recorded only when it is asked for.
-  run->records.log = log.open();
+  run->records.log = log.open() || o.keep_log;
   std::vector<std::unique_ptr<csp::Kernel>> kernels;
   for (std::size_t i = 0; i < n_kernels; ++i) kernels.push_back(std::make_unique<csp::Kernel>(o.seed));
+  // This host's processors over the kernels in turn; another host's (a node's share
+  // creates every processor, and runs nothing on those) on the first.
   std::map<std::string, csp::Kernel*> kernel_of;
-  for (std::size_t i = 0; i < topo.processors.size(); ++i) kernel_of[topo.processors[i].id] = kernels[i % n_kernels].get();
-  topology::Network net([&](const std::string& id) -> csp::Kernel& { return *kernel_of.at(id); }, topo, registry, run.get());
-  if (!run->records.plant()) {
-    throw UsageError(fmt::format("run: '{}' has no process of type 'plant'; the summary is of the plant's ground truth",
-                                 topology::shown(o.topology)));
-  }
-  csp::Kernel& k = *kernels.front();
-  if (!o.trace_path.empty()) k.trace_to(o.trace_path);
+  std::size_t next_kernel = 0;
+  for (const auto& p : topo.processors) kernel_of[p.id] = kernels[here(p) ? next_kernel++ % n_kernels : 0].get();
+  // On the wall clock every kernel has its clock before anything can post to it (a
+  // channel from another host, csp/dds).
   std::unique_ptr<csp::KernelThreads> threads;
   if (realtime) {
     std::vector<csp::Kernel*> ks;
@@ -115,6 +122,23 @@ int run(const RunOptions& o) {
     threads = std::make_unique<csp::KernelThreads>(std::move(ks));
     for (std::size_t i = 0; i < threads->size(); ++i) threads->clock(i).set_spin(csp::round_ns(o.spin_us * 1e3));
   }
+  if (dist) dist->join();
+  topology::Network net([&](const std::string& id) -> csp::Kernel& { return *kernel_of.at(id); }, topo, registry, run.get(),
+                        dist ? &dist->share() : nullptr);
+  // However this ends, the node leaves the domain first: DDS's threads post into the
+  // channels and call back into this function's objects until then.
+  struct Leave {
+    Distribution* d;
+    ~Leave() {
+      if (d) d->leave();
+    }
+  } leave_first{dist.get()};
+  if (!run->records.plant() && !dist) {
+    throw UsageError(fmt::format("run: '{}' has no process of type 'plant'; the summary is of the plant's ground truth",
+                                 topology::shown(o.topology)));
+  }
+  csp::Kernel& k = *kernels.front();
+  if (!o.trace_path.empty()) k.trace_to(o.trace_path);
   // SIGINT and SIGTERM end the run cleanly: the emergency stop line is set, the
   // network runs on for kStopGrace so that every actuator goes torque-off, then stops;
   // summary, log and trace are written as for a run that reached its duration. One
@@ -124,6 +148,20 @@ int run(const RunOptions& o) {
   g_kernel = realtime ? nullptr : &k;
   constexpr double kStopGrace = 0.02;
   auto order_torque_off = [&] { run->emergency_stop.store(true, std::memory_order_release); };
+  // A node also stops when another host asks it to, or when a host is lost; either
+  // way the emergency stop line is set at once, from DDS's thread.
+  std::atomic<bool> peer_stop{false};
+  if (dist) {
+    dist->on_stop([&](const std::string&) {
+      order_torque_off();
+      peer_stop.store(true);
+    });
+    dist->on_lost([&](const std::string&) {
+      order_torque_off();
+      peer_stop.store(true);
+    });
+    dist->start(*threads);  // the barrier: every host seen, the same topology, the epoch
+  }
   auto now_s = [&] { return csp::seconds(threads ? threads->now() : k.now()); };
 
   const auto start = std::chrono::steady_clock::now();
@@ -134,6 +172,7 @@ int run(const RunOptions& o) {
   // The live status line: what the plant's record says so far.
   const nodes::PlantRecord* plant = run->records.plant();
   auto status = [&](double t) {
+    if (!plant) return;
     const std::lock_guard lock(plant->mutex);
     const ApexStats s = apex_stats(*plant, {target.x(), target.y(), target.z()});
     fmt::print(stderr, "{}t = {:.0f} / {:.0f} s: {} impacts, {} drops, longest run {}, apex error {:.1f} cm rms, {:.0f}x real time{}",
@@ -145,8 +184,9 @@ int run(const RunOptions& o) {
     threads->start(csp::from_seconds(o.duration_s));
     while (threads->running()) {
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
-      if (g_interrupted && !interrupted) {
+      if ((g_interrupted || peer_stop.load()) && !interrupted) {
         interrupted = true;
+        if (dist && g_interrupted) dist->send_stop();  // every other host stops too
         order_torque_off();
         std::this_thread::sleep_for(std::chrono::duration<double>(kStopGrace));
         threads->request_stop();
@@ -157,7 +197,7 @@ int run(const RunOptions& o) {
       }
     }
     threads->join();
-    t_end = std::min(o.duration_s, now_s());
+    t_end = std::max(0.0, std::min(o.duration_s, now_s()));
   } else {
     const double chunk_s = std::min(1.0, o.duration_s);
     for (double t = chunk_s;; t = std::min(o.duration_s, t + chunk_s)) {
@@ -198,8 +238,9 @@ int run(const RunOptions& o) {
   h.threads = n_kernels;
   h.spin_us = o.spin_us;
   if (threads) h.clock_lateness = HostRecord::Clock{threads->overruns(), static_cast<double>(threads->worst_lateness_ns()) * 1e-3};
-  h.processor_load.reserve(topo.processors.size());
+  h.processor_load.reserve(n_here);
   for (const auto& p : topo.processors) {
+    if (!here(p)) continue;
     const csp::Kernel& pk = *kernel_of.at(p.id);
     const csp::Processor& cpu = pk.processor(p.id);
     h.processor_load.emplace_back(p.id, static_cast<double>(cpu.busy_ns(csp::Priority::high) + cpu.busy_ns(csp::Priority::low)) /
@@ -215,20 +256,42 @@ int run(const RunOptions& o) {
   }
   // The records move; the processes that wrote them have stopped (the kernels do not run
   // again), and a std::map's elements keep their places when it moves.
+  if (dist) {
+    h.host_name = dist->host();
+    h.distributed = dist->report();
+    // When the actuators here went torque-off, by this host's system clock.
+    csp::Time off = -1;
+    for (const auto& [name, a] : run->records.actuators) {
+      if (a.torque_off) off = std::max(off, a.torque_off_at);
+    }
+    if (off >= 0) h.distributed["torque_off_unix_ns"] = dist->epoch_unix_ns() + off;
+    dist->leave();
+  }
   h.records = std::move(run->records);
   h.source = o.record_path.empty() ? "this run" : o.record_path;
   if (record_file.open()) record_file.write(to_json(h).dump() + "\n");
-  const Merge merged([&] {
-    std::vector<HostRecord> one;
-    one.push_back(std::move(h));
-    return one;
-  }());
+  const std::vector<std::string> lost = dist ? dist->lost() : std::vector<std::string>{};
+  const Merge merged(
+      [&] {
+        std::vector<HostRecord> one;
+        one.push_back(std::move(h));
+        return one;
+      }(),
+      !dist);
   std::vector<std::pair<std::string, std::string>> extra;
   extra.emplace_back(k.close_trace(), "trace:   " + o.trace_path);
   extra.emplace_back(record_file.close(), "record:  " + o.record_path);
   if (o.trace_path.empty()) extra.erase(extra.begin());
   if (o.record_path.empty()) extra.pop_back();
-  return write_outputs(merged, summary_file, figure_file, log, extra);
+  const int written = write_outputs(merged, summary_file, figure_file, log, extra);
+  if (!lost.empty()) {
+    std::string who;
+    for (const auto& l : lost) who += (who.empty() ? "'" : ", '") + l + "'";
+    fmt::print(stderr, "patchpanel: host '{}': lost host {} (its lease of {} ms ran out); stopped, actuators torque-off\n",
+               o.host, who, topo.lease_ms);
+    return 3;
+  }
+  return written;
 }
 
 int merge(const MergeOptions& o) {

@@ -29,6 +29,11 @@ struct RunOptions {
   std::string summary_path;
   std::string figure_path;
   std::string record_path;  // this host's record (tools/host_record.hpp)
+  // `patchpanel node`: this host's share of a distributed run (tools/distributed.hpp).
+  std::string host;                    // "": the whole network in this process
+  std::vector<std::string> addresses;  // --address HOST=ADDRESS
+  double wait_s = 10;                  // the start's timeout
+  bool keep_log = false;               // keep the log's streams in the record without writing a log
   bool progress = true;
   bool predictor_off = false;
   double spin_us = 0;        // real time: watch for a message this long before sleeping
@@ -66,6 +71,11 @@ struct MergeOptions {
 /// them; returns 0, 1 if an output could not be written, 2 (UsageError) for records that
 /// are not host records or do not fit together.
 int merge(const MergeOptions& o);
+
+/// Catches SIGINT and SIGTERM (every command that loads a file does, first); whether
+/// one has come since.
+void catch_signals();
+bool interrupted();
 
 /// Validates a topology and prints its summary (and DOT to `dot_path` if given); 130
 /// if SIGINT or SIGTERM came while it loaded.

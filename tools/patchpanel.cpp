@@ -10,6 +10,7 @@
 #include <exception>
 
 #include "commstime.hpp"
+#include "distributed.hpp"
 #include "juggle.hpp"
 #include "options.hpp"
 #include "topology/topology.hpp"
@@ -77,6 +78,54 @@ int main(int argc, char** argv) {
   merge->add_option("--log", mo.log_path, "write the CSV log (the records' runs were given --log)");
   merge->add_option("--figure", mo.figure_path, "write the paper's Figure 2 as PNG")->check(tools::ending_in(".png", "PNG"));
 
+  // `node`: one host's share of a distributed run; `launch`: every host, here.
+  tools::RunOptions no;
+  no.clock = "realtime";
+  auto* node = app.add_subcommand("node", "run one host's share of a distributed network (its processors; channels to "
+                                          "the other hosts over Cyclone DDS)");
+  node->add_option("topology", no.topology, "topology file with [[host]] tables, e.g. topology/yale_juggler_hosts.toml")
+      ->required()
+      ->check(CLI::ExistingFile);
+  node->add_option("--host", no.host, "the host this node is (a [[host]] name of the file)")->required();
+  node->add_option("--address", no.addresses, "a host's address, overriding the file's: HOST=ADDRESS; repeatable");
+  node->add_option("--wait", no.wait_s, "seconds to wait at the start for every other host")
+      ->check(tools::number_in(0.1, 3600))
+      ->capture_default_str();
+  node->add_option("--duration", no.duration_s, "seconds of wall-clock time")->check(tools::number_in(0.001, 1e7))->capture_default_str();
+  node->add_option("--seed", no.seed, "seed of every random stream (the same on every host)")
+      ->check(tools::integer_in(0, UINT64_MAX))
+      ->capture_default_str();
+  node->add_option("--threads", no.threads, "threads to run this host's processors on; 0: one per processor")
+      ->check(tools::integer_in(0, 256))
+      ->capture_default_str();
+  node->add_option("--record", no.record_path, "write this host's record, for `patchpanel merge`");
+  node->add_option("--summary-json", no.summary_path, "write this host's summary as JSON (ground truth only where the plant runs)");
+  node->add_option("--log", no.log_path, "write the CSV log (the host of the plant and the logger only)");
+  node->add_option("--figure", no.figure_path, "write Figure 2 as PNG (the plant's host only)")->check(tools::ending_in(".png", "PNG"));
+  node->add_flag("--no-predictor", no.predictor_off, "switch the predictor off (give it on every host)");
+  node->add_flag("--record-log", no.keep_log, "keep the log's streams in the record (for `merge --log`)");
+  bool node_quiet = false;
+  node->add_flag("--quiet", node_quiet, "no progress line");
+
+  tools::LaunchOptions lo;
+  double launch_duration = 60, launch_wait = 10;
+  std::uint64_t launch_seed = 1;
+  bool launch_quiet = false, launch_no_predictor = false;
+  auto* launch = app.add_subcommand("launch", "run every host of a distributed network on this machine, one `patchpanel "
+                                              "node` each, on loopback; merge their records");
+  launch->add_option("topology", lo.topology, "topology file with [[host]] tables")->required()->check(CLI::ExistingFile);
+  launch->add_option("--duration", launch_duration, "seconds of wall-clock time")->check(tools::number_in(0.001, 1e7))->capture_default_str();
+  launch->add_option("--seed", launch_seed, "seed of every random stream")->check(tools::integer_in(0, UINT64_MAX))->capture_default_str();
+  launch->add_option("--wait", launch_wait, "seconds each node waits at the start for the others")
+      ->check(tools::number_in(0.1, 3600))
+      ->capture_default_str();
+  launch->add_option("--address", lo.addresses, "a host's address, overriding the file's: HOST=ADDRESS; repeatable");
+  launch->add_option("--summary-json", lo.summary_path, "write the run's statistics, merged from every host, as JSON");
+  launch->add_option("--log", lo.log_path, "write the CSV log, merged from the hosts' records");
+  launch->add_option("--figure", lo.figure_path, "write Figure 2 as PNG")->check(tools::ending_in(".png", "PNG"));
+  launch->add_flag("--no-predictor", launch_no_predictor, "switch the predictor off");
+  launch->add_flag("--quiet", launch_quiet, "no progress line");
+
   std::string topo_path, dot_path;
   auto* topo = app.add_subcommand("topo", "validate a topology file and print its summary");
   topo->add_option("topology", topo_path, "topology file")->required()->check(CLI::ExistingFile);
@@ -106,6 +155,18 @@ int main(int argc, char** argv) {
         return tools::trials(to);
       }
       if (*topo) return tools::topo(topo_path, dot_path);
+      if (*node) {
+        no.progress = !node_quiet;
+        return tools::run(no);
+      }
+      if (*launch) {
+        lo.progress = !launch_quiet;
+        lo.node_args = {"--duration", fmt::format("{}", launch_duration), "--seed", std::to_string(launch_seed), "--wait",
+                        fmt::format("{}", launch_wait)};
+        if (launch_no_predictor) lo.node_args.push_back("--no-predictor");
+        if (!lo.log_path.empty()) lo.node_args.push_back("--record-log");
+        return tools::launch(lo);
+      }
       if (*merge) return tools::merge(mo);
       if (*ct) {
         if (!trace.empty()) tools::check_writable(trace, "--trace");  // before the ring runs

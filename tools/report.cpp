@@ -87,7 +87,7 @@ ApexStats apex_stats(const nodes::PlantRecord& r, const std::array<double, 3>& t
   return s;
 }
 
-Merge::Merge(std::vector<HostRecord> hosts) : hosts_(std::move(hosts)) {
+Merge::Merge(std::vector<HostRecord> hosts, bool need_plant) : hosts_(std::move(hosts)) {
   if (hosts_.empty()) throw UsageError("merge: no host records");
   const HostRecord& first = hosts_.front();
   // One run: the same network, seed, clock and settings on every host.
@@ -139,7 +139,7 @@ Merge::Merge(std::vector<HostRecord> hosts) : hosts_(std::move(hosts)) {
     for (const auto& [name, a] : rs.actuators) once(process_at, "process", name, h);
     for (const auto& [id, load] : h.processor_load) once(processor_at, "processor", id, h);
   }
-  if (!plant_) {
+  if (!plant_ && need_plant) {
     std::string all;
     for (const HostRecord& h : hosts_) all += (all.empty() ? "" : ", ") + named(h.source);
     throw UsageError(fmt::format("merge: no record holds the plant, whose ground truth the summary needs (records: {})", all));
@@ -147,6 +147,7 @@ Merge::Merge(std::vector<HostRecord> hosts) : hosts_(std::move(hosts)) {
 }
 
 void Merge::check_log() const {
+  if (!plant_) throw UsageError("--log: no record here holds the plant, whose rows the log is made of");
   if (!plant_->log) {
     throw UsageError(fmt::format("--log: {} holds the plant but not the log's rows; its run was not given --log",
                                  named(plant_source_)));
@@ -173,7 +174,8 @@ double Merge::wall_seconds() const {
 
 ordered_json Merge::summary() const {
   const HostRecord& first = hosts_.front();
-  const nodes::PlantRecord& r = *plant_;
+  static const nodes::PlantRecord kNoPlant;
+  const nodes::PlantRecord& r = plant_ ? *plant_ : kNoPlant;
   const ApexStats s = apex_stats(r, first.target_apex_m);
   bool interrupted = false;
   std::size_t threads = 0;
@@ -202,6 +204,7 @@ ordered_json Merge::summary() const {
   j["wall_seconds"] = wall_s;
   j["speed_vs_real_time"] = t_end / wall_s;
   j["interrupted"] = interrupted;
+  if (!plant_) j["plant"] = "on another host: no ground truth in this summary";
   j["impacts"] = r.impacts;
   j["drops"] = r.drops;
   j["longest_run_impacts"] = r.longest_run_impacts;
@@ -255,8 +258,29 @@ ordered_json Merge::summary() const {
   }
   timing["processes"] = std::move(per_process);
   j["timing"] = std::move(timing);
-  // Several hosts: what each measured of itself.
-  if (hosts_.size() > 1) {
+  // A distributed run: each host by name, with what it measured of the network; and
+  // every host lost by any.
+  if (!first.host_name.empty()) {
+    ordered_json each = ordered_json::object();
+    std::vector<std::string> lost;
+    for (const HostRecord& h : hosts_) {
+      ordered_json x = {{"record", h.source},
+                        {"sim_seconds", h.sim_seconds},
+                        {"wall_seconds", h.wall_seconds},
+                        {"cpu_seconds", h.cpu_seconds},
+                        {"cpu_fraction_of_one_core", h.cpu_seconds / std::max(1e-9, h.wall_seconds)},
+                        {"threads", h.threads}};
+      for (const auto& [k, v] : h.distributed.items()) x[k] = v;
+      if (const auto it = h.distributed.find("lost_hosts"); it != h.distributed.end()) {
+        for (const auto& l : *it) lost.push_back(l.get<std::string>());
+      }
+      each[h.host_name] = std::move(x);
+    }
+    std::sort(lost.begin(), lost.end());
+    lost.erase(std::unique(lost.begin(), lost.end()), lost.end());
+    j["lost_hosts"] = lost;
+    j["hosts"] = std::move(each);
+  } else if (hosts_.size() > 1) {  // several records of one run: what each measured of itself
     ordered_json each = ordered_json::array();
     for (const HostRecord& h : hosts_) {
       each.push_back({{"record", h.source},
@@ -294,10 +318,15 @@ void Merge::write_log(Output& out) const {
 
 void Merge::write_figure(Output& out) const {
   if (!out.open()) return;
+  if (!plant_) throw UsageError("--figure: no record here holds the plant, whose trajectory the figure draws");
   write_png(out.file(), out.path(), figure2(*plant_, vec(hosts_.front().target_apex_m)));
 }
 
 std::string Merge::report() const {
+  if (!plant_) {
+    return fmt::format("{}: host '{}': {:.0f} s in {:.1f} s (the plant runs on another host)", hosts_.front().name,
+                       hosts_.front().host_name, sim_seconds(), wall_seconds());
+  }
   const nodes::PlantRecord& r = *plant_;
   const ApexStats s = apex_stats(r, hosts_.front().target_apex_m);
   bool interrupted = false;

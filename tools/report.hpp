@@ -25,8 +25,10 @@ namespace tools {
 class Merge {
  public:
   /// Throws UsageError, naming the records, when they are of different runs, when a
-  /// process or a processor is in two of them, or when none or two hold the plant.
-  explicit Merge(std::vector<HostRecord> hosts);
+  /// process or a processor is in two of them, or when two hold the plant, or none
+  /// does and `need_plant` (a distributed host's own summary may lack the plant: its
+  /// summary then has no ground truth).
+  explicit Merge(std::vector<HostRecord> hosts, bool need_plant = true);
   Merge(const Merge&) = delete;  // it points into its own records
   Merge& operator=(const Merge&) = delete;
 
@@ -44,7 +46,7 @@ class Merge {
   /// One line: what the run did ("...: 60 s simulated in 0.3 s ...: 86 impacts, ...").
   std::string report() const;
 
-  const nodes::PlantRecord& plant() const { return *plant_; }
+  const nodes::PlantRecord* plant() const { return plant_; }
   double sim_seconds() const;
   double wall_seconds() const;
 

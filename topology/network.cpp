@@ -177,7 +177,7 @@ Network::Network(const std::function<csp::Kernel&(const std::string&)>& kernel_o
         if (crossing) {
           Crossing mine = *crossing;
           mine.writes_here = here(writer);
-          csp::Remote* remote = share->remote(mine);
+          csp::Remote* remote = share->remote(mine, *ch);
           if (!remote) throw std::invalid_argument(fmt::format("Network: no Remote for crossing {} ({})", mine.id, mine.name));
           ch->set_remote(remote, *kernels.at(mine.writes_here ? writer : reader), mine.writes_here);
           crossings_.push_back(std::move(mine));

@@ -260,9 +260,10 @@ std::vector<Crossing> crossings(const Topology& t);
 /// Which host's share of a network to build, and how to reach the others.
 struct HostShare {
   std::string host;
-  /// The far end of a crossing; called once for each crossing this host has an end of,
-  /// in id order. The Remote must outlive the Network's run.
-  std::function<csp::Remote*(const Crossing&)> remote;
+  /// The far end of a crossing, given the channel whose end is here; called once for
+  /// each crossing this host has an end of, in id order. The Remote must outlive the
+  /// Network's run.
+  std::function<csp::Remote*(const Crossing&, csp::ChannelCore& here)> remote;
 };
 
 /// A topology instantiated on a kernel: owns the channels.

@@ -131,7 +131,12 @@ struct Host::Impl {
   std::optional<std::int64_t> epoch_sys;           // the leader's clock
   std::vector<std::int64_t> offsets, uncertainties;  // every host's: leader minus it
   std::vector<std::string> lost_order;
-  std::map<std::uint32_t, std::vector<float>> latency_us;  // DATA frames received, by channel
+  struct Received {
+    std::vector<float> transport_us;  // each DATA frame's, at most a million
+    double modelled_ns = 0;           // summed
+    std::uint64_t n = 0;
+  };
+  std::map<std::uint32_t, Received> received;  // DATA frames, by channel
 
   void write(std::size_t peer, Kind kind, std::uint32_t channel, std::uint64_t seq, std::int64_t modelled,
              std::int64_t aux, std::span<const std::uint8_t> payload = {}) {
@@ -208,8 +213,12 @@ void Host::Impl::receive(std::size_t peer, const patchpanel_Frame& f) {
           const std::lock_guard lock(mutex);
           // The peer's clock minus this one's: offsets are the leader's minus each.
           const std::int64_t skew = offsets.empty() ? 0 : offsets[config.self] - offsets[peer];
-          auto& v = latency_us[f.channel];
-          if (v.size() < 1'000'000) v.push_back(static_cast<float>(static_cast<double>(system_ns() - (f.sent_ns + skew)) * 1e-3));
+          Received& r = received[f.channel];
+          if (r.transport_us.size() < 1'000'000) {
+            r.transport_us.push_back(static_cast<float>(static_cast<double>(system_ns() - (f.sent_ns + skew)) * 1e-3));
+          }
+          r.modelled_ns += static_cast<double>(f.modelled_ns);
+          ++r.n;
         }
         ch.remote_arrival(payload, f.modelled_ns);
       } else if (f.kind == static_cast<std::uint8_t>(Kind::ack)) {
@@ -521,13 +530,13 @@ std::vector<PeerClock> Host::clocks() const {
 std::vector<TransportLatency> Host::transport() const {
   const std::lock_guard lock(impl_->mutex);
   std::vector<TransportLatency> v;
-  for (const auto& [id, samples] : impl_->latency_us) {
-    std::vector<float> s = samples;
+  for (const auto& [id, r] : impl_->received) {
+    std::vector<float> s = r.transport_us;
     std::sort(s.begin(), s.end());
     auto pct = [&](double q) { return s.empty() ? 0.0 : static_cast<double>(s[static_cast<std::size_t>(q * static_cast<double>(s.size() - 1))]); };
     auto it = impl_->crossings.find(id);
-    v.push_back({id, it == impl_->crossings.end() ? "" : it->second->channel->name(), s.size(), pct(0.5), pct(0.99),
-                 s.empty() ? 0.0 : static_cast<double>(s.back())});
+    v.push_back({id, it == impl_->crossings.end() ? "" : it->second->channel->name(), r.n, pct(0.5), pct(0.99),
+                 s.empty() ? 0.0 : static_cast<double>(s.back()), r.n ? r.modelled_ns / static_cast<double>(r.n) * 1e-3 : 0.0});
   }
   return v;
 }

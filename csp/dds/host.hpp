@@ -65,6 +65,7 @@ struct TransportLatency {
   std::string name;
   std::uint64_t messages = 0;
   double p50_us = 0, p99_us = 0, max_us = 0;
+  double modelled_mean_us = 0;  // the link model's delay, added after the transport
 };
 
 class Host {

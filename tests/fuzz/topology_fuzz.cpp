@@ -77,7 +77,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       auto host_run = std::make_unique<nodes::JugglerRun>();
       host_run->scenario = run->scenario;
       csp::Kernel hk(/*seed=*/1);
-      const topology::HostShare share{h.name, [&](const topology::Crossing&) -> csp::Remote* { return &nowhere; }};
+      const topology::HostShare share{h.name, [&](const topology::Crossing&, csp::ChannelCore&) -> csp::Remote* { return &nowhere; }};
       topology::Network part([&](const std::string&) -> csp::Kernel& { return hk; }, t, registry, host_run.get(), &share);
     }
   } catch (const topology::Error& e) {

@@ -572,7 +572,7 @@ struct Share {
   std::vector<topology::Crossing> asked;
   std::unique_ptr<topology::Network> net;
   Share(const topology::Topology& t, const topology::Registry& r, const std::string& host) {
-    const topology::HostShare share{host, [this](const topology::Crossing& c) -> csp::Remote* {
+    const topology::HostShare share{host, [this](const topology::Crossing& c, csp::ChannelCore&) -> csp::Remote* {
                                       asked.push_back(c);
                                       return &remote;
                                     }};
@@ -660,7 +660,7 @@ TEST_CASE("a share of an unknown host is refused, naming the known ones") {
   const auto t = topology::parse(kTwoWay, "net.toml", f.r);
   csp::Kernel k;
   FakeRemote remote;
-  const topology::HostShare share{"middle", [&](const topology::Crossing&) -> csp::Remote* { return &remote; }};
+  const topology::HostShare share{"middle", [&](const topology::Crossing&, csp::ChannelCore&) -> csp::Remote* { return &remote; }};
   CHECK_THROWS_WITH_AS(topology::Network([&](const std::string&) -> csp::Kernel& { return k; }, t, f.r, nullptr, &share),
                        "Network: building the share of unknown host 'middle'; known: left, right", std::invalid_argument);
 }

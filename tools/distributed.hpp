@@ -1,0 +1,94 @@
+// tools/distributed.hpp: one host's part of a distributed run (`patchpanel node`), and
+// `patchpanel launch`, which runs every host of a file on this machine.
+//
+// A node is `patchpanel run --clock realtime` with one host's share of the network
+// (topology::HostShare): its processes on its processors, its channels to the other
+// hosts over Cyclone DDS (csp/dds/host.hpp). It starts when every host has matched
+// every other and agreed on the topology and the epoch; it stops at the duration, on a
+// signal (and then asks every other host to stop), when another host asks it to, or
+// when a host is lost (its lease ran out: the actuators go torque-off at once). Its
+// record (tools/host_record.hpp) carries what it measured of the network: the lost
+// hosts, the clock offsets, each crossing's transport latency.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "csp/threads.hpp"
+#include "topology/topology.hpp"
+
+namespace tools {
+
+struct DistributedOptions {
+  std::string host;                    // this node's host
+  std::vector<std::string> addresses;  // --address HOST=ADDRESS
+  double wait_s = 10;                  // --wait: the start's timeout
+};
+
+/// This host's DDS participant and its share of the network.
+class Distribution {
+ public:
+  /// Checks `o` against the topology (throws UsageError: an unknown host, a file without
+  /// hosts, a bad address, a build without Cyclone DDS) and sets the addresses in `t`.
+  Distribution(topology::Topology& t, const DistributedOptions& o);
+  ~Distribution();
+  Distribution(const Distribution&) = delete;
+  Distribution& operator=(const Distribution&) = delete;
+
+  /// Joins the DDS domain (throws UsageError if Cyclone refuses); before share().
+  void join();
+  /// What topology::Network needs to build this host's share.
+  const topology::HostShare& share() const { return share_; }
+  /// Whether processor `id` is this host's.
+  bool local(const std::string& processor) const;
+
+  /// The start barrier; sets the threads' epoch. Throws UsageError naming the host at
+  /// fault (missing, or running another topology).
+  void start(csp::KernelThreads& threads);
+  /// Called from DDS's threads: another host asked to stop, or a host was lost.
+  void on_stop(std::function<void(const std::string&)> fn);
+  void on_lost(std::function<void(const std::string&)> fn);
+  /// Asks every other host to stop.
+  void send_stop();
+  /// Says goodbye and leaves the domain; after the kernels have stopped.
+  void leave();
+
+  /// Hosts lost so far.
+  std::vector<std::string> lost() const;
+  /// What this host measured of the network, for its record.
+  nlohmann::ordered_json report() const;
+  /// The epoch, ns since 1970 by this host's system clock.
+  std::int64_t epoch_unix_ns() const { return epoch_unix_ns_; }
+  const std::string& host() const { return host_; }
+
+ private:
+  struct Dds;  // distributed.cpp's, only when built with Cyclone DDS
+  std::unique_ptr<Dds> dds_;
+  topology::Topology* topo_;
+  std::string host_;
+  double wait_s_;
+  topology::HostShare share_;
+  std::int64_t epoch_unix_ns_ = 0;
+};
+
+struct LaunchOptions {
+  std::vector<std::string> node_args;  // passed to every node (duration, seed, ...)
+  std::string topology;
+  std::string summary_path, log_path, figure_path;
+  std::vector<std::string> addresses;
+  bool progress = true;
+};
+
+/// `patchpanel launch`: one `patchpanel node` per host, on this machine; forwards
+/// SIGINT and SIGTERM; merges their records. Exit status: 0; 2 if a node refused to
+/// start (its line says why); 3 if a host was lost (named on stderr); 1 if an output
+/// could not be written.
+int launch(const LaunchOptions& o);
+
+}  // namespace tools
