@@ -104,11 +104,7 @@ void Distribution::join() {
   c.domain = topo_->domain;
   c.lease_ns = csp::milliseconds(topo_->lease_ms);
   c.fingerprint = topology::fingerprint(*topo_);
-  try {
-    dds_->host = std::make_unique<csp::dds::Host>(c);
-  } catch (const std::exception& e) {
-    throw UsageError(fmt::format("host '{}': {}", host_, e.what()));
-  }
+  dds_->host = std::make_unique<csp::dds::Host>(c);
   Dds* d = dds_.get();
   d->host->on_stop = [d](const std::string& peer) {
     {
@@ -129,6 +125,14 @@ void Distribution::join() {
     const std::string& peer = x.writes_here ? x.reader_host : x.writer_host;
     return dds_->host->connect(x.id, dds_->index.at(peer), ch);
   };
+}
+
+void Distribution::open() {
+  try {
+    dds_->host->open();
+  } catch (const std::exception& e) {
+    throw UsageError(fmt::format("host '{}': {}", host_, e.what()));
+  }
 }
 
 void Distribution::start(csp::KernelThreads& threads) {
@@ -199,6 +203,7 @@ nlohmann::ordered_json Distribution::report() const {
 #else
 
 void Distribution::join() {}
+void Distribution::open() {}
 void Distribution::start(csp::KernelThreads&) {}
 void Distribution::on_stop(std::function<void(const std::string&)>) {}
 void Distribution::on_lost(std::function<void(const std::string&)>) {}
@@ -338,7 +343,8 @@ int launch(const LaunchOptions& o) {
   std::vector<HostRecord> records;
   std::vector<std::string> lost;
   for (const auto& n : nodes) {
-    if (!std::filesystem::exists(n.record)) continue;
+    // A node killed by a signal left at most an empty record.
+    if (WIFSIGNALED(n.status) || !std::filesystem::exists(n.record)) continue;
     HostRecord h = read_host_record(n.record);
     h.source = "host " + n.host;
     if (const auto it = h.distributed.find("lost_hosts"); it != h.distributed.end()) {

@@ -41,8 +41,11 @@ class Distribution {
   Distribution(const Distribution&) = delete;
   Distribution& operator=(const Distribution&) = delete;
 
-  /// Joins the DDS domain (throws UsageError if Cyclone refuses); before share().
+  /// Makes this host's DDS side, not yet in the domain; before share().
   void join();
+  /// Joins the DDS domain (throws UsageError if Cyclone refuses): after the network is
+  /// built (its channels connected), before start().
+  void open();
   /// What topology::Network needs to build this host's share.
   const topology::HostShare& share() const { return share_; }
   /// Whether processor `id` is this host's.

@@ -160,6 +160,7 @@ int run(const RunOptions& o) {
       order_torque_off();
       peer_stop.store(true);
     });
+    dist->open();           // into the DDS domain, the network built
     dist->start(*threads);  // the barrier: every host seen, the same topology, the epoch
   }
   auto now_s = [&] { return csp::seconds(threads ? threads->now() : k.now()); };

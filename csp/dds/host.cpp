@@ -306,6 +306,11 @@ Host::Host(HostConfig c) : impl_(std::make_unique<Impl>()), config_(std::move(c)
   m.peers.resize(n);
   m.writers.assign(n, 0);
   m.readers.assign(n, 0);
+}
+
+void Host::open() {
+  Impl& m = *impl_;
+  const std::size_t n = config_.hosts.size();
   const std::string xml = cyclone_config(config_);
   m.domain = check(dds_create_domain(static_cast<dds_domainid_t>(config_.domain), xml.c_str()),
                    fmt::format("creating domain {} on {}", config_.domain, config_.addresses[config_.self]));

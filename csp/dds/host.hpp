@@ -70,8 +70,8 @@ struct TransportLatency {
 
 class Host {
  public:
-  /// Creates the domain, the participant and every topic, reader and writer; throws
-  /// std::runtime_error in one line if Cyclone refuses.
+  /// Nothing is created yet: connect() the channels first (building a network is heavy
+  /// work, and a participant that exists is expected to keep its lease), then open().
   explicit Host(HostConfig c);
   ~Host();
   Host(const Host&) = delete;
@@ -80,6 +80,9 @@ class Host {
   /// The far end of the channel `ch` (this host has one of its ends) on host `peer`;
   /// `id` is the crossing's id, the same on both hosts. Before start().
   Remote* connect(std::uint32_t id, std::size_t peer, ChannelCore& ch);
+  /// Creates the domain, the participant and every topic, reader and writer; throws
+  /// std::runtime_error in one line if Cyclone refuses. After connect(), before start().
+  void open();
 
   /// Waits (at most `wait`) for every peer: matched, the same fingerprint, clocks
   /// compared; returns the agreed epoch on this host's steady clock, `lead` after the

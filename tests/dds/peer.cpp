@@ -137,6 +137,7 @@ int main(int argc, char** argv) {
     k.set_clock(&clock);
     csp::dds::Host host(cfg);
     ch.set_remote(host.connect(1, writes ? 1 : 0, ch), k, writes);
+    host.open();
     Result r;
     // High priority: its TIMER ticks in µs (low priority: 64 µs), for the round trips.
     if (writes) k.spawn(cpu, writer(c, ch.out(), r).at(csp::Priority::high), "writer");

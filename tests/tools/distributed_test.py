@@ -159,13 +159,13 @@ def case_bad_input():
            f"patchpanel: --host local: {os.path.join(SOURCE, 'topology', 'yale_juggler.toml')} declares no hosts ([[host]]): "
            "it runs in one process (patchpanel run)")
     expect(["node", f, "--host", "vision", "--address", "mars=10.0.0.1"],
-           "patchpanel: --address mars=10.0.0.1: unknown host 'mars'; known: vision, control, arm")
+           "patchpanel: --address \"mars=10.0.0.1\": unknown host 'mars'; known: vision, control, arm")
     # A host missing: one line naming it after --wait.
     st, _, se = run([PATCHPANEL, "node", f, "--host", "vision", "--wait", "2", "--duration", "1"], timeout=30)
     if st != 2 or not se.startswith("patchpanel: host") or "not seen within 2 s" not in se or se.count("\n") != 1:
         fail(f"node with no peers: exit {st}, stderr {se!r}; expected exit 2 and one line naming the hosts not seen")
     # A mismatched topology on one host.
-    other = write("other.toml", hosts_variant('rate_hz = 400', 'rate_hz = 401'))
+    other = write("other.toml", hosts_variant('kappa1 = -0.04', 'kappa1 = -0.05'))
     a = subprocess.Popen([PATCHPANEL, "node", other, "--host", "vision", "--wait", "5", "--duration", "2"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     st, _, se = run([PATCHPANEL, "node", f, "--host", "control", "--wait", "5", "--duration", "2"], timeout=30)
