@@ -175,6 +175,129 @@ def case_bad_input():
         fail(f"mismatched topology: exit {st}, stderr {se!r}")
 
 
+def case_stop_launch():
+    """Ctrl-C to launch stops every host cleanly: actuators torque-off, summaries, exit 0."""
+    out = os.path.join(WORK, "stop.json")
+    p = subprocess.Popen([PATCHPANEL, "launch", hosts_file(), "--duration", "60", "--quiet", "--summary-json", out],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    time.sleep(5)
+    p.send_signal(signal.SIGINT)
+    try:
+        so, se = p.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        return fail("launch still running 30 s after SIGINT")
+    if p.returncode != 0:
+        return fail(f"launch after SIGINT: exit {p.returncode}, stderr {se.decode()!r}")
+    d = load(out)
+    if not d.get("interrupted") or d.get("actuators_torque_off") != 3 or sorted(d.get("hosts", {})) != ["arm", "control", "vision"]:
+        fail(f"after SIGINT: interrupted {d.get('interrupted')}, actuators torque-off {d.get('actuators_torque_off')}, "
+             f"hosts {sorted(d.get('hosts', {}))}")
+
+
+def case_stop_node():
+    """SIGTERM to one node (not launch) stops every host: each writes its record, exit 0."""
+    f = hosts_file()
+    procs = {h: subprocess.Popen([PATCHPANEL, "node", f, "--host", h, "--duration", "60", "--quiet",
+                                  "--record", os.path.join(WORK, h + ".json")],
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE) for h in ("vision", "control", "arm")}
+    time.sleep(5)
+    procs["vision"].send_signal(signal.SIGTERM)
+    for h, p in procs.items():
+        try:
+            so, se = p.communicate(timeout=30)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            fail(f"node {h} still running 30 s after SIGTERM to vision")
+            continue
+        if p.returncode != 0:
+            fail(f"node {h}: exit {p.returncode}, stderr {se.decode()!r}")
+    recs = [os.path.join(WORK, h + ".json") for h in ("vision", "control", "arm")]
+    out = os.path.join(WORK, "merged.json")
+    st, _, se = run([PATCHPANEL, "merge", *recs, "--summary-json", out])
+    if st != 0:
+        return fail(f"merge: exit {st}: {se.strip()}")
+    d = load(out)
+    if d.get("actuators_torque_off") != 3:
+        fail(f"actuators torque-off after SIGTERM to vision: {d.get('actuators_torque_off')}")
+    for h in ("control", "arm"):
+        if d.get("hosts", {}).get(h, {}).get("stopped_by") != "vision":
+            fail(f"host {h}: stopped_by {d.get('hosts', {}).get(h, {}).get('stopped_by')}, expected 'vision'")
+
+
+def sh(*args):
+    p = subprocess.run(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    if p.returncode != 0:
+        raise RuntimeError(f"{' '.join(args)}: {p.stderr.decode().strip()}")
+    return p.stdout.decode()
+
+
+def case_namespaces():
+    """Test 4: each host in a network namespace of its own, joined by veth pairs to a
+    bridge in a fourth, all made (and deleted) here; nothing else is reachable from them.
+    The juggler juggles across them."""
+    tag = f"pp{os.getpid() % 100000}"
+    hosts = ["vision", "control", "arm"]
+    spaces = {h: f"{tag}{h[0]}" for h in hosts}
+    bridge = f"{tag}br"
+    addr = {h: f"10.213.{os.getpid() % 200}.{i + 1}" for i, h in enumerate(hosts)}
+    made = []
+    try:
+        try:
+            sh("ip", "netns", "add", bridge)
+            made.append(bridge)
+            sh("ip", "-n", bridge, "link", "add", "br0", "type", "bridge")
+            sh("ip", "-n", bridge, "link", "set", "br0", "up")
+            for i, h in enumerate(hosts):
+                ns = spaces[h]
+                sh("ip", "netns", "add", ns)
+                made.append(ns)
+                inner, outer = f"{tag}v{i}", f"{tag}b{i}"
+                sh("ip", "link", "add", inner, "type", "veth", "peer", "name", outer)
+                sh("ip", "link", "set", inner, "netns", ns)
+                sh("ip", "link", "set", outer, "netns", bridge)
+                sh("ip", "-n", ns, "addr", "add", addr[h] + "/24", "dev", inner)
+                sh("ip", "-n", ns, "link", "set", inner, "up")
+                sh("ip", "-n", ns, "link", "set", "lo", "up")
+                sh("ip", "-n", bridge, "link", "set", outer, "master", "br0")
+                sh("ip", "-n", bridge, "link", "set", outer, "up")
+        except (RuntimeError, OSError) as e:
+            return fail(f"cannot make network namespaces here (needs root and iproute2): {e}")
+        # Nothing but the bridge: no route out of any namespace.
+        for h in hosts:
+            routes = sh("ip", "-n", spaces[h], "route")
+            if "default" in routes:
+                return fail(f"namespace {spaces[h]} has a default route: {routes!r}")
+        address_args = [a for h in hosts for a in ("--address", f"{h}={addr[h]}")]
+        procs = {h: subprocess.Popen(["ip", "netns", "exec", spaces[h], PATCHPANEL, "node", hosts_file(), "--host", h,
+                                      "--duration", "15", "--quiet", "--record", os.path.join(WORK, h + ".json"),
+                                      *address_args], stdout=subprocess.PIPE, stderr=subprocess.PIPE) for h in hosts}
+        for h, p in procs.items():
+            try:
+                so, se = p.communicate(timeout=60)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                fail(f"node {h} in namespace {spaces[h]}: still running after 60 s")
+                continue
+            if p.returncode != 0:
+                fail(f"node {h} in namespace {spaces[h]}: exit {p.returncode}, stderr {se.decode()!r}")
+        if failures:
+            return
+        out = os.path.join(WORK, "ns.json")
+        st, _, se = run([PATCHPANEL, "merge", *[os.path.join(WORK, h + ".json") for h in hosts], "--summary-json", out])
+        if st != 0:
+            return fail(f"merge: exit {st}: {se.strip()}")
+        d = load(out)
+        if d.get("drops") != 0 or d.get("impacts", 0) < 15:
+            fail(f"across namespaces: {d.get('impacts')} impacts, {d.get('drops')} drops in 15 s")
+        crossings = [t for h in d.get("hosts", {}).values() for t in h.get("transport", [])]
+        if not crossings or any(t["messages"] == 0 for t in crossings):
+            fail(f"across namespaces: transport {crossings}")
+    finally:
+        for ns in reversed(made):
+            subprocess.run(["ip", "netns", "del", ns], stderr=subprocess.DEVNULL)
+
+
 def main():
     global PATCHPANEL, SOURCE, WORK
     case, PATCHPANEL, SOURCE = sys.argv[1], sys.argv[2], sys.argv[3]
