@@ -3,7 +3,8 @@
 //
 //   dds_peer CASE ROLE DOMAIN NETWORK
 //
-// CASE rtt is the benchmark (tools/bench-dds): 20,000 writes, each one's round trip.
+// CASE rtt is the benchmark (tools/bench-dds): 20,000 writes, each one's round trip;
+// CASE idle has nothing to do for 5 s (its run_cpu_fraction: a host that waits).
 //
 // ROLE is w (host "writer", the first host) or r (host "reader"). The writer's process
 // writes std::uint64_t values on the channel, the reader's reads them, each as CASE
@@ -12,6 +13,9 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <sys/resource.h>
+
+#include <chrono>
 #include <cstdint>
 #include <vector>
 #include <cstdio>
@@ -55,6 +59,10 @@ Process writer(const std::string& c, csp::Out<std::uint64_t> out, Result& r) {
         ++r.count;
       }
       r.done_ns = co_await csp::now();
+    } else if (c == "idle") {  // nothing to do for 5 s, on both hosts
+      co_await csp::sleep_until(csp::from_seconds(5));
+      co_await out.write(1);
+      ++r.count;
     } else if (c == "sync") {
       co_await out.write(42);
       ++r.count;
@@ -79,7 +87,10 @@ Process writer(const std::string& c, csp::Out<std::uint64_t> out, Result& r) {
 
 Process reader(const std::string& c, csp::In<std::uint64_t> in, Result& r) {
   try {
-    if (c == "sync") {
+    if (c == "idle") {
+      (void)co_await in.read();
+      ++r.count;
+    } else if (c == "sync") {
       co_await csp::sleep_until(csp::milliseconds(300));
       r.done_ns = co_await csp::now();
       (void)co_await in.read();
@@ -145,7 +156,17 @@ int main(int argc, char** argv) {
     // The kernel had its clock before anything could post to it; time 0 is the start.
     if (const char* spin = std::getenv("DDS_PEER_SPIN_US")) clock.set_spin(csp::microseconds(std::stoll(spin)));
     clock.set_epoch(host.start(std::chrono::milliseconds(10'000)));
+    rusage before{};
+    getrusage(RUSAGE_SELF, &before);
+    const auto wall0 = std::chrono::steady_clock::now();
     const auto stop = k.run_until(csp::from_seconds(60));
+    rusage after{};
+    getrusage(RUSAGE_SELF, &after);
+    auto cpu_s = [](const rusage& u) {
+      return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec) * 1e-6;
+    };
+    const double run_wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    fmt::print("run_cpu_fraction={:.4f}\n", (cpu_s(after) - cpu_s(before)) / run_wall);
     host.send_bye();
     for (const auto& pc : host.clocks()) {
       fmt::print("clock_offset_us={:.1f}\nclock_uncertainty_us={:.1f}\n", pc.offset_us, pc.uncertainty_us);
