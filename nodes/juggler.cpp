@@ -334,7 +334,9 @@ Process feedback(In<Reference> reference, In<Feedforward> feedforward, std::vect
 /// One joint's actuator node: passes torque commands to its motor behind interlocks,
 /// and reports the encoder. Interlocks: the torque limit; no torque that drives a joint
 /// further past its limit; torque off above the velocity limit; and a watchdog that
-/// turns the torque off when commands stop for `watchdog_ms`.
+/// turns the torque off when commands stop for `watchdog_ms`. A channel that is poisoned
+/// (the controller or the encoder gone: a host lost in a distributed run) turns it
+/// torque-off too: it tells its motor 0 if it still can, and ends.
 ///   in  command: TorqueCommand, from 10; in sensor: JointSample, from the encoder
 ///   out state  : JointSample, to 10;     out motor: TorqueCommand, to the motor
 /// Records its interlock trips and whether it went torque-off on the stop line in `rec`.
@@ -344,6 +346,12 @@ Process actuator(In<TorqueCommand> command, In<JointSample> sensor, Out<JointSam
   const double limit = arm.torque_limit_Nm[joint];
   bool tripped = false;
   bool off = false;
+  auto go_off = [&](csp::Time t) {
+    off = true;
+    rec.torque_off = true;
+    rec.torque_off_at = t;
+  };
+  try {
   for (csp::Time next = co_await csp::now();; next += kMs) {
     co_await csp::sleep_until(next);
     const JointSample s = co_await sensor.read();  // the encoder's newest reading
@@ -351,11 +359,7 @@ Process actuator(In<TorqueCommand> command, In<JointSample> sensor, Out<JointSam
     const TorqueCommand cmd = co_await command.read();  // the newest command
     // The emergency stop line (Ctrl-C on the user interface): the actuator goes
     // torque-off and stays so, still reporting its joint.
-    if (!off && run->emergency_stop.load(std::memory_order_acquire)) {
-      off = true;
-      rec.torque_off = true;
-      rec.torque_off_at = co_await csp::now();
-    }
+    if (!off && run->emergency_stop.load(std::memory_order_acquire)) go_off(co_await csp::now());
     const csp::Time now = co_await csp::now();
     double tau = off ? 0.0 : std::clamp(cmd.tau, -limit, limit);
     if (now_s(now) - cmd.t_s > watchdog_ms * 1e-3) tau = 0;  // watchdog: commands have stopped
@@ -369,6 +373,15 @@ Process actuator(In<TorqueCommand> command, In<JointSample> sensor, Out<JointSam
     if (tripped) tau = 0;
     co_await csp::compute(csp::ops(80));
     co_await motor.write({now_s(now), tau});
+  }
+  } catch (const csp::Poisoned&) {
+    // (g++ 12: no co_await inside a handler.)
+  }
+  const csp::Time t = co_await csp::now();
+  if (!off) go_off(t);
+  try {
+    co_await motor.write({now_s(t), 0.0});
+  } catch (const csp::Poisoned&) {
   }
 }
 

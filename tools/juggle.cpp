@@ -257,6 +257,7 @@ int run(const RunOptions& o) {
   }
   // The records move; the processes that wrote them have stopped (the kernels do not run
   // again), and a std::map's elements keep their places when it moves.
+  const bool actuators_here = !run->records.actuators.empty();
   if (dist) {
     h.host_name = dist->host();
     h.distributed = dist->report();
@@ -288,8 +289,8 @@ int run(const RunOptions& o) {
   if (!lost.empty()) {
     std::string who;
     for (const auto& l : lost) who += (who.empty() ? "'" : ", '") + l + "'";
-    fmt::print(stderr, "patchpanel: host '{}': lost host {} (its lease of {} ms ran out); stopped, actuators torque-off\n",
-               o.host, who, topo.lease_ms);
+    fmt::print(stderr, "patchpanel: host '{}': lost host {} (its lease of {} ms ran out); stopped{}\n", o.host, who,
+               topo.lease_ms, actuators_here ? ", actuators torque-off" : "");
     return 3;
   }
   return written;

@@ -294,7 +294,13 @@ void Host::Impl::liveliness(std::size_t peer, const dds_liveliness_changed_statu
     }
   }
   cv.notify_all();
-  if (lost_now && on_lost && *on_lost) (*on_lost)(config.hosts[peer]);
+  if (!lost_now) return;
+  if (on_lost && *on_lost) (*on_lost)(config.hosts[peer]);
+  // Its channels will never move again: each is poisoned here, as if the lost host had
+  // poisoned its end, so that no process here waits on it for ever.
+  for (const auto& [id, c] : crossings) {
+    if (c->peer == peer) c->channel->remote_poisoned();
+  }
 }
 
 Host::Host(HostConfig c) : impl_(std::make_unique<Impl>()), config_(std::move(c)) {
@@ -435,15 +441,17 @@ std::chrono::steady_clock::time_point Host::start(std::chrono::milliseconds wait
     if (p != self) m.write_host(p, Kind::hello, 1, 0, fp_bytes);
   }
 
-  // 2. Clocks: every host against the leader (host 0), by 16 round trips.
+  // 2. Clocks: every host against the leader (host 0), by 16 round trips (a ping not
+  // answered within 100 ms is sent again).
   if (self != 0) {
-    for (int i = 0; i < 16; ++i) {
+    for (;;) {
       std::unique_lock lock(m.mutex);
       const std::size_t before = m.pongs.size();
+      if (before >= 16) break;
       lock.unlock();
       m.write_host(0, Kind::ping, system_ns());
       lock.lock();
-      m.cv.wait_for(lock, std::chrono::milliseconds(200), [&] { return m.pongs.size() > before || m.peers[0].lost; });
+      m.cv.wait_for(lock, std::chrono::milliseconds(100), [&] { return m.pongs.size() > before || m.peers[0].lost; });
       lost_check();
       if (std::chrono::steady_clock::now() > deadline) timed_out("not answering the clock's round trips", {config_.hosts[0]});
     }
@@ -509,6 +517,11 @@ void Host::send_stop() {
 void Host::send_bye() {
   for (std::size_t p = 0; p < config_.hosts.size(); ++p) {
     if (p != config_.self) impl_->write_host(p, Kind::bye, 0);
+  }
+  // Each peer has the BYE before this host's writers go (which its liveliness would
+  // otherwise report first, as a lost host). A peer gone already is not waited for.
+  for (std::size_t p = 0; p < config_.hosts.size(); ++p) {
+    if (p != config_.self) (void)dds_wait_for_acks(impl_->writers[p], DDS_MSECS(500));
   }
 }
 

@@ -126,6 +126,12 @@ def case_kill_vision():
     kill_mid_run("vision", ["control", "arm"])
 
 
+def case_kill_control():
+    """Test 3c: kill -9 of the controller's host: the actuators, whose commands and reports
+    went to it, still go torque-off within the bound."""
+    kill_mid_run("control", ["vision", "arm"])
+
+
 def case_kill_plant():
     """Test 3b: kill -9 of the plant's host (arm): the others end cleanly."""
     kill_mid_run("arm", ["vision", "control"])

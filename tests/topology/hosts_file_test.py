@@ -49,7 +49,7 @@ def main():
 
     p = subprocess.run([patchpanel, "topo", path], capture_output=True, timeout=30)
     out = p.stdout.decode("utf-8", "replace")
-    if p.returncode != 0 or "3 hosts, domain 0, lease 50 ms:" not in out or "channels between hosts:" not in out:
+    if p.returncode != 0 or "3 hosts, domain 17, lease 50 ms:" not in out or "channels between hosts:" not in out:
         failures.append(f"patchpanel topo: exit {p.returncode}, stdout {out!r}, stderr {p.stderr!r}")
 
     for f in failures:
