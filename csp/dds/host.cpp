@@ -397,7 +397,10 @@ std::chrono::steady_clock::time_point Host::start(std::chrono::milliseconds wait
     }
   };
 
-  // 1. Every peer matched, and a HELLO each way (repeated until the peer has ours).
+  // 1. Every peer matched, and a HELLO each way: each says whether it has the other's,
+  // and goes to every peer every 20 ms until this host has all and all have this one's
+  // (a HELLO written before the peer's reader knows this writer may be lost; and a peer
+  // that has this host's may still need to hear that this host has its own).
   for (;;) {
     std::vector<std::size_t> to_greet;
     {
@@ -415,7 +418,7 @@ std::chrono::steady_clock::time_point Host::start(std::chrono::milliseconds wait
       }
       if (all) break;
       for (std::size_t p = 0; p < n; ++p) {
-        if (p != self && !m.peers[p].has_ours) to_greet.push_back(p);
+        if (p != self) to_greet.push_back(p);
       }
     }
     if (std::chrono::steady_clock::now() > deadline) {

@@ -88,7 +88,7 @@ class Host {
   /// compared; returns the agreed epoch on this host's steady clock, `lead` after the
   /// first host saw everyone ready. Throws StartError naming the host at fault.
   std::chrono::steady_clock::time_point start(std::chrono::milliseconds wait,
-                                              std::chrono::milliseconds lead = std::chrono::milliseconds(300));
+                                              std::chrono::milliseconds lead = std::chrono::milliseconds(1000));
 
   /// Asks every peer to stop (this host was asked to: a signal).
   void send_stop();
