@@ -30,7 +30,7 @@ int main(int argc, char** argv) {
   tools::RunOptions ro;
   auto* run = app.add_subcommand("run", "run a topology (the juggler) and report what it did");
   run->add_option("topology", ro.topology, "topology file, e.g. topology/yale_juggler.toml")->required()->check(CLI::ExistingFile);
-  run->add_option("--clock", ro.clock, "virtual (as fast as it goes) or realtime (the wall clock); distributed is not built yet")
+  run->add_option("--clock", ro.clock, "virtual (as fast as it goes) or realtime (the wall clock); for several hosts see `patchpanel node` and `launch`")
       ->capture_default_str()
       ->check(CLI::IsMember({"virtual", "realtime"}));
   run->add_option("--spin-us", ro.spin_us,
