@@ -244,6 +244,10 @@ std::string self_exe() {
 
 int launch(const LaunchOptions& o) {
   catch_signals();
+#ifndef PATCHPANEL_HAVE_DDS
+  throw UsageError("launch: this patchpanel was built without Cyclone DDS (install cyclonedds-dev and cyclonedds-tools, "
+                   "then rebuild: tools/dev build)");
+#endif
   topology::Registry registry;
   nodes::register_juggler(registry);
   topology::Topology topo = topology::load(o.topology, registry);

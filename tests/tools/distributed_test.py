@@ -85,12 +85,12 @@ def case_juggles():
 
 
 def kill_mid_run(victim, survivors):
-    """launch, kill -9 one host 6 s in: every survivor writes its summary with the lost
+    """launch, kill -9 one host 4 s in (2 s after the start): every survivor writes its summary with the lost
     host, the arm's actuators go torque-off within the lease + 20 ms, launch exits 3."""
     out = os.path.join(WORK, f"kill-{victim}.json")
     p = subprocess.Popen([PATCHPANEL, "launch", hosts_file(), "--duration", "60", "--summary-json", out],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    time.sleep(6)
+    time.sleep(4)
     pid = node_pid(victim)
     if pid is None:
         p.kill()
@@ -186,7 +186,7 @@ def case_stop_launch():
     out = os.path.join(WORK, "stop.json")
     p = subprocess.Popen([PATCHPANEL, "launch", hosts_file(), "--duration", "60", "--quiet", "--summary-json", out],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    time.sleep(5)
+    time.sleep(4)
     p.send_signal(signal.SIGINT)
     try:
         so, se = p.communicate(timeout=30)
@@ -207,7 +207,7 @@ def case_stop_node():
     procs = {h: subprocess.Popen([PATCHPANEL, "node", f, "--host", h, "--duration", "60", "--quiet",
                                   "--record", os.path.join(WORK, h + ".json")],
                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE) for h in ("vision", "control", "arm")}
-    time.sleep(5)
+    time.sleep(4)
     procs["vision"].send_signal(signal.SIGTERM)
     for h, p in procs.items():
         try:
@@ -276,7 +276,7 @@ def case_namespaces():
                 return fail(f"namespace {spaces[h]} has a default route: {routes!r}")
         address_args = [a for h in hosts for a in ("--address", f"{h}={addr[h]}")]
         procs = {h: subprocess.Popen(["ip", "netns", "exec", spaces[h], PATCHPANEL, "node", hosts_file(), "--host", h,
-                                      "--duration", "15", "--quiet", "--record", os.path.join(WORK, h + ".json"),
+                                      "--duration", "10", "--quiet", "--record", os.path.join(WORK, h + ".json"),
                                       *address_args], stdout=subprocess.PIPE, stderr=subprocess.PIPE) for h in hosts}
         for h, p in procs.items():
             try:
@@ -294,8 +294,8 @@ def case_namespaces():
         if st != 0:
             return fail(f"merge: exit {st}: {se.strip()}")
         d = load(out)
-        if d.get("drops") != 0 or d.get("impacts", 0) < 15:
-            fail(f"across namespaces: {d.get('impacts')} impacts, {d.get('drops')} drops in 15 s")
+        if d.get("drops") != 0 or d.get("impacts", 0) < 10:
+            fail(f"across namespaces: {d.get('impacts')} impacts, {d.get('drops')} drops in 10 s")
         crossings = [t for h in d.get("hosts", {}).values() for t in h.get("transport", [])]
         if not crossings or any(t["messages"] == 0 for t in crossings):
             fail(f"across namespaces: transport {crossings}")
