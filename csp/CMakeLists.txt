@@ -1,4 +1,4 @@
-# csp: the occam/transputer runtime. Depends on fmt, and on Boost.Asio for the wall clock.
+# csp: the occam/transputer runtime. Depends on fmt (the wall clock sleeps on a Linux futex).
 add_library(csp
   kernel.cpp
   event.cpp
@@ -10,4 +10,4 @@ add_library(csp
   realtime.cpp
   threads.cpp)
 target_include_directories(csp PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(csp PUBLIC fmt::fmt Boost::headers Threads::Threads)
+target_link_libraries(csp PUBLIC fmt::fmt Threads::Threads)

@@ -1,17 +1,40 @@
 // csp/realtime.cpp: waiting on the wall clock.
 #include "csp/realtime.hpp"
 
-#include <boost/asio/post.hpp>
+#include <linux/futex.h>
 #include <sys/prctl.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <ctime>
 
 namespace csp {
+
+namespace {
+
+// Sleeps while `*word` is 0, until woken or until `deadline` (CLOCK_MONOTONIC, the
+// clock of std::chrono::steady_clock; nullptr: no deadline). Spurious returns are fine:
+// the caller looks at the time and the word again.
+void futex_wait(std::atomic<std::uint32_t>* word, const timespec* deadline) {
+  // FUTEX_WAIT_BITSET takes an absolute deadline, FUTEX_WAIT a relative one.
+  syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(word), FUTEX_WAIT_BITSET_PRIVATE, 0U, deadline, nullptr,
+          FUTEX_BITSET_MATCH_ANY);
+}
+
+void futex_wake(std::atomic<std::uint32_t>* word) {
+  syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(word), FUTEX_WAKE_PRIVATE, 1, nullptr, nullptr, 0);
+}
+
+}  // namespace
+
+static_assert(sizeof(std::atomic<std::uint32_t>) == sizeof(std::uint32_t) && std::atomic<std::uint32_t>::is_always_lock_free,
+              "the futex word is an atomic<uint32_t>");
 
 RealtimeClock::RealtimeClock(Time late_ns) : RealtimeClock(std::chrono::steady_clock::now(), late_ns) {}
 
 RealtimeClock::RealtimeClock(std::chrono::steady_clock::time_point epoch, Time late_ns)
-    : work_(boost::asio::make_work_guard(io_)), timer_(io_), start_(epoch), late_ns_(late_ns) {}
+    : start_(epoch), late_ns_(late_ns) {}
 
 Time RealtimeClock::now() const {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - start_).count();
@@ -30,42 +53,35 @@ Time RealtimeClock::wait_until(Time t) {
     const Time late = before - t;  // behind already: count it, do not sleep
     if (late > late_ns_) ++overruns_;
     if (late > worst_late_) worst_late_ = late;
-    woken_.store(false);
-    io_.poll();  // still take posted wake-ups
+    woken_.store(0);  // the kernel looks for posted work after every wait
     return before;
   }
   if (spin_ns_ > 0) {
     const Time until = t == kNever ? before + spin_ns_ : std::min(t, before + spin_ns_);
     while (now() < until) {
-      if (woken_.exchange(false)) {
-        io_.poll();
-        return now();
-      }
+      if (woken_.exchange(0) != 0) return now();
     }
     if (t != kNever && now() >= t) return wait_until(t);  // the event is due: take the path above
   }
   // Announce the sleep, then look for a wake-up that came before it (both seq_cst:
-  // wake() either sees waiting_ and posts, or its woken_ is seen here).
+  // wake() either sees waiting_ and wakes the futex, or its woken_ is seen here; one
+  // that comes between this look and the sleep makes the futex's word 1, and the
+  // kernel does not sleep on it).
   waiting_.store(true);
-  if (woken_.exchange(false)) {
-    waiting_.store(false);
-    io_.poll();
-    return now();
-  }
   bool fired = false;
-  if (t != kNever) {
-    timer_.expires_at(start_ + std::chrono::nanoseconds(t));
-    timer_.async_wait([&fired](const boost::system::error_code& ec) {
-      if (!ec) fired = true;
-    });
+  if (woken_.exchange(0) == 0) {
+    if (t == kNever) {
+      futex_wait(&woken_, nullptr);
+    } else {
+      const auto due = (start_ + std::chrono::nanoseconds(t)).time_since_epoch();
+      const auto s = std::chrono::duration_cast<std::chrono::seconds>(due);
+      const timespec deadline{static_cast<std::time_t>(s.count()), static_cast<long>((due - s).count())};
+      futex_wait(&woken_, &deadline);
+    }
+    fired = t != kNever && woken_.load() == 0 && now() >= t;
   }
-  // One handler: the timer, or a wake-up posted from another thread.
-  io_.run_one();
   waiting_.store(false);
-  if (!fired && t != kNever) {
-    timer_.cancel();
-    io_.poll();  // let the cancelled wait complete
-  }
+  woken_.store(0);
   const Time after = now();
   if (fired && after - t > late_ns_) ++overruns_;
   if (fired && after - t > worst_late_) worst_late_ = after - t;
@@ -73,8 +89,8 @@ Time RealtimeClock::wait_until(Time t) {
 }
 
 void RealtimeClock::wake() {
-  woken_.store(true);
-  if (waiting_.load()) boost::asio::post(io_, [] {});
+  // Only the first wake-up since the kernel last looked needs the system call.
+  if (woken_.exchange(1) == 0 && waiting_.load()) futex_wake(&woken_);
 }
 
 }  // namespace csp

@@ -1,18 +1,14 @@
-// csp/realtime.hpp: the wall clock for the kernel, on a Boost.Asio event loop.
+// csp/realtime.hpp: the wall clock for the kernel, sleeping on a futex.
 //
-// The kernel asks its Clock to wait for the next event; this one sleeps on an
-// io_context's steady_timer until the event's wall time, or until another thread
+// The kernel asks its Clock to wait for the next event; this one sleeps on a futex
+// with the event's wall time as its deadline, until then or until another thread
 // posts work (Kernel::post calls wake()). No busy waiting: an idle network sleeps.
+// One system call to sleep, one to wake, and none for a wake-up that comes while the
+// kernel is busy (a Boost.Asio io_context, before, took seven: docs/benchmarks.md).
 // When the kernel is late for an event (the machine fell behind), the lateness is
 // counted rather than time stretched: events fire as soon as possible, and overruns()
 // and worst_lateness_ns() say how far behind it was.
 #pragma once
-
-#include <utility>  // before Boost 1.74's Asio with g++ 12 (DESIGN §5)
-
-#include <boost/asio/io_context.hpp>
-#include <boost/asio/executor_work_guard.hpp>
-#include <boost/asio/steady_timer.hpp>
 
 #include <atomic>
 #include <chrono>
@@ -47,20 +43,17 @@ class RealtimeClock final : public Clock {
   Time worst_lateness_ns() const { return worst_late_; }
 
  private:
-  boost::asio::io_context io_;
-  // Keeps run_one() waiting for a post() when no timer is set (nothing scheduled).
-  boost::asio::executor_work_guard<boost::asio::io_context::executor_type> work_;
-  boost::asio::steady_timer timer_;
   std::chrono::steady_clock::time_point start_;
   Time late_ns_;
   std::uint64_t waits_ = 0;
   std::uint64_t overruns_ = 0;
   Time worst_late_ = 0;
   bool slack_set_ = false;  // the timer slack is per thread: set by the thread that waits
-  // wake() wakes the io_context only while wait_until sleeps in it; a wake-up that
-  // comes while the kernel is busy just makes its next wait return at once.
+  // wake() makes the system call only while wait_until sleeps (waiting_); a wake-up
+  // that comes while the kernel is busy just makes its next wait return at once.
+  // woken_ is the futex's word: 1 from a wake() until the kernel's next look.
   std::atomic<bool> waiting_{false};
-  std::atomic<bool> woken_{false};
+  std::atomic<std::uint32_t> woken_{0};
   Time spin_ns_ = 0;
 };
 
