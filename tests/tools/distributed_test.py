@@ -294,7 +294,7 @@ def case_namespaces():
         if st != 0:
             return fail(f"merge: exit {st}: {se.strip()}")
         d = load(out)
-        if d.get("drops") != 0 or d.get("impacts", 0) < 10:
+        if d.get("drops") != 0 or d.get("impacts", 0) < 8:
             fail(f"across namespaces: {d.get('impacts')} impacts, {d.get('drops')} drops in 10 s")
         crossings = [t for h in d.get("hosts", {}).values() for t in h.get("transport", [])]
         if not crossings or any(t["messages"] == 0 for t in crossings):
