@@ -50,7 +50,12 @@ std::string default_name() {
 }  // namespace
 
 ChannelCore::ChannelCore(std::string name, Link* link)
-    : name_(name.empty() ? default_name() : std::move(name)), link_(link), slow_(link != nullptr) {}
+    : name_(name.empty() ? default_name() : std::move(name)), link_(link), slow_(link != nullptr) {
+  if (link && link->pipelined()) {
+    pipe_ = std::make_unique<Pipe>();
+    pipe_->window = static_cast<std::size_t>(link->params().window);
+  }
+}
 
 ChannelCore::~ChannelCore() {
   // A process still holding an end (waiting on it or not) would use freed memory next.
@@ -126,7 +131,15 @@ void ChannelCore::poison() {
     return;
   }
   slow_ = true;
-  if (link_ && !ack_.scheduled()) {
+  if (pipe_) {
+    // Every message not yet taken is dropped; a write whose message has left the line
+    // has completed (its resumption is due), one waiting for room in the window fails.
+    link_->end(0).kernel().cancel(&arrival_);
+    pipe_->flights.clear();
+    pipe_->arrived = 0;
+    pipe_->writer_waits = false;
+    arrived_ = false;
+  } else if (link_ && !ack_.scheduled()) {
     // A message the reader has taken is delivered: its acknowledgement still completes
     // the write. Only a message not yet taken is dropped, and its write fails.
     Kernel& k = link_->end(0).kernel();
@@ -237,7 +250,46 @@ int ChannelCore::writer_direction_slow(const ProcessState& p) {
   return d;
 }
 
+void ChannelCore::refuse_pipelined(const char* why) const {
+  throw std::invalid_argument(fmt::format(
+      "channel '{}' runs over pipelined link {} and {}; a pipelined link works within one thread: "
+      "valid: --clock virtual, --threads 1, or mode = \"synchronous\" on that link",
+      name_, link_->label(), why));
+}
+
+void ChannelCore::pipe_send(ProcessState& p, MessageBytes bytes) {
+  const int d = writer_direction(p);
+  Kernel& k = kernel_of(p);
+  Time start = k.now();
+  const std::size_t n = bytes.size();
+  const Time arrival = link_->send(d, k.now(), n, &start);
+  dir_ = d;
+  if (k.trace()) detail::trace_link_send(k, *link_, d, name_, n, start, arrival, detail::next_flow_id(k));
+  pipe_->flights.push_back({std::move(bytes), arrival});
+  if (pipe_->arrived + 1 == pipe_->flights.size()) k.schedule(&arrival_, arrival);
+  k.schedule(&ack_, start + link_->transmission_ns(n));  // the writer resumes: its message has left
+}
+
+void ChannelCore::pipe_arrived() {
+  Pipe& q = *pipe_;
+  ++q.arrived;
+  // Arrivals never decrease on a direction (Link::occupy), so the next is not in the past.
+  if (q.arrived < q.flights.size()) link_->end(0).kernel().schedule(&arrival_, q.flights[q.arrived].arrival);
+}
+
+void ChannelCore::pipe_taken() {
+  Pipe& q = *pipe_;
+  q.flights.pop_front();
+  --q.arrived;
+  arrived_ = q.arrived > 0;
+  if (q.writer_waits) {
+    q.writer_waits = false;
+    send_waiting();
+  }
+}
+
 void ChannelCore::acknowledge() {
+  if (pipe_) return pipe_taken();
   arrived_ = false;
   if (remote_) {
     const Time now = reader_kernel_->now();

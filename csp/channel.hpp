@@ -8,6 +8,10 @@
 //     an ALT that has already been woken leaves the newcomer waiting;
 //   - on a link, the writer always waits: the message is encoded, crosses the link,
 //     waits for the reader, and the writer resumes when the acknowledgement is back;
+//   - on a pipelined link (one kernel only: set_kernels and set_remote refuse one), a
+//     FIFO of at most `window` messages in flight (Pipe): the writer resumes when its
+//     message has left the line, or, with the window full, waits for the reader to take
+//     the oldest and then sends; messages arrive in order, each taken once;
 //   - across kernels (processors run by different threads, set_kernels()), the same:
 //     the message and its acknowledgement go by Kernel::post, timed by the link's
 //     model if there is a link (else at once). Each side's state (the waiting writer;
@@ -30,6 +34,8 @@
 #include <atomic>
 #include <coroutine>
 #include <cstdint>
+#include <deque>
+#include <memory>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -93,6 +99,7 @@ class ChannelCore {
   /// crosses threads (see the top of this file); set before either end is used.
   void set_kernels(Kernel* writer, Kernel* reader) {
     if (writer == reader) return;
+    if (pipe_) refuse_pipelined("joins processors run by different threads");
     writer_kernel_ = writer;
     reader_kernel_ = reader;
     slow_ = true;
@@ -104,6 +111,7 @@ class ChannelCore {
   /// writing end if `writes_here`, else the reading end (csp/remote.hpp). Set before
   /// the end is used; `r` must outlive the channel's use.
   void set_remote(Remote* r, Kernel& local, bool writes_here) {
+    if (pipe_) refuse_pipelined("joins processors on different hosts");
     remote_ = r;
     writes_here_ = writes_here;
     writer_kernel_ = reader_kernel_ = &local;
@@ -160,6 +168,7 @@ class ChannelCore {
  protected:
   [[noreturn, gnu::cold, gnu::noinline]] void misuse(const char* op, const char* what) const;
   [[noreturn, gnu::cold, gnu::noinline]] void refuse_output_guard() const;
+  [[noreturn, gnu::cold, gnu::noinline]] void refuse_pipelined(const char* why) const;
   [[gnu::noinline]] void claim(EndHolder& e, ProcessState& p);
   /// Throws unless the reader `p` is at the link's other end from the writer.
   void check_reader_end(const ProcessState& p) {
@@ -201,6 +210,28 @@ class ChannelCore {
   Remote* remote_ = nullptr;   // between hosts: the transport
   bool writes_here_ = false;   // between hosts: this host has the writing end
   std::uint64_t remote_seq_ = 0;
+
+  // A pipelined link's messages in flight, oldest first; the first `arrived` of them
+  // have arrived, and arrival_ is scheduled for the next one if any.
+  struct Pipe {
+    struct Flight {
+      MessageBytes bytes;
+      Time arrival;
+    };
+    std::deque<Flight> flights;
+    std::size_t arrived = 0;
+    std::size_t window = 1;
+    bool writer_waits = false;  // writer_ waits for room in the window, its value not sent
+  };
+  std::unique_ptr<Pipe> pipe_;  // only on a pipelined link
+  // Pipelined: the head has arrived; schedules the next arrival.
+  void pipe_arrived();
+  // Pipelined: the reader took the head; frees its room, sending a waiting writer's value.
+  void pipe_taken();
+  // Pipelined: sends the value of the writer waiting for room (Channel<T> knows its type).
+  virtual void send_waiting() = 0;
+  // Pipelined: puts an encoded message on the line; the writer resumes when it has left.
+  void pipe_send(ProcessState& p, MessageBytes bytes);
 
   struct AckEvent final : Event {
     ChannelCore* ch = nullptr;
@@ -303,7 +334,7 @@ class Channel final : public ChannelCore {
     if (poisoned()) throw Poisoned(name_);
     if (arrived_) {
       dst.emplace();
-      decode(bytes_.bytes(), *dst);
+      decode(pipe_ ? pipe_->flights.front().bytes.bytes() : bytes_.bytes(), *dst);
       acknowledge();
       return;
     }
@@ -326,14 +357,20 @@ class Channel final : public ChannelCore {
 
  private:
   void send(ProcessState& p, const T& v);
+  void send_waiting() override {
+    MessageBytes b;
+    encode_into(b, *static_cast<const T*>(writer_.slot));
+    pipe_send(*writer_.proc, std::move(b));
+  }
   void on_arrival() override {
     if (poisoned()) [[unlikely]] return drop_poisoned_arrival();
     arrived_ = true;
+    if (pipe_) pipe_arrived();
     if (!reader_.offered()) return;  // held until a reader comes
     Waiter r = std::exchange(reader_, {});
     auto* dst = static_cast<std::optional<T>*>(r.slot);
     dst->emplace();
-    decode(bytes_.bytes(), **dst);
+    decode(pipe_ ? pipe_->flights.front().bytes.bytes() : bytes_.bytes(), **dst);
     acknowledge();
     if (r.alt) r.alt->force(r.guard); else detail::make_ready(r.proc);
   }
@@ -424,6 +461,15 @@ Out<T> Channel<T>::out() {
 
 template <class T>
 void Channel<T>::send(ProcessState& p, const T& v) {
+  if (pipe_) {
+    if (pipe_->flights.size() >= pipe_->window) {
+      pipe_->writer_waits = true;  // sent when the reader takes the oldest (pipe_taken)
+      return;
+    }
+    MessageBytes b;
+    encode_into(b, v);
+    return pipe_send(p, std::move(b));
+  }
   const int d = link_ ? writer_direction(p) : 0;
   encode_into(bytes_, v);
   Kernel& k = kernel_of(p);

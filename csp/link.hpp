@@ -5,6 +5,14 @@
 // takes latency (+ jitter) to arrive. When the reader has taken it, an acknowledgement
 // of ack_bits occupies the opposite direction and takes latency to come back; only
 // then does the writer resume, so a channel over a link stays synchronous.
+//
+// A pipelined link (LinkMode::pipelined) sends no acknowledgement: the writer resumes
+// once its message has left the line, and up to `window` messages of a channel may be
+// in flight (sent, not yet taken), arriving in order (csp/channel.hpp keeps them).
+//
+// Jitter is drawn per message from the direction's own seeded stream, by the shape of
+// Jitter; whatever is drawn, a direction delivers in order (a message that would
+// overtake the one before arrives with it).
 #pragma once
 
 #include <algorithm>
@@ -20,6 +28,28 @@ namespace csp {
 class Processor;
 class Kernel;
 
+/// How a link carries a channel's messages.
+enum class LinkMode {
+  synchronous,  // the T800's: the writer waits for the reader's acknowledgement
+  pipelined,    // the writer waits only for its message to leave the line
+};
+
+/// The most messages a pipelined channel may have in flight.
+inline constexpr int kMostWindow = 1'000'000;
+/// The most one jitter draw adds (1000 s), so that a heavy tail cannot overflow Time.
+inline constexpr Time kMostJitterNs = 1'000'000'000'000;
+
+/// The shape of a link's extra delay per message. uniform draws whole nanoseconds from
+/// [0, LinkParams::jitter_ns]; the others use the fields named beside them.
+struct Jitter {
+  enum class Dist { uniform, normal, exponential, lognormal };
+  Dist dist = Dist::uniform;
+  double mean_ns = 0;    // normal: the mean before truncation (>= 0); exponential: the mean
+  double sigma_ns = 0;   // normal: the standard deviation before truncation; draws < 0 are drawn again
+  double median_ns = 0;  // lognormal: exp(mu), the median
+  double sigma = 0;      // lognormal: the standard deviation of the logarithm
+};
+
 /// The timing model of one link (both directions alike).
 struct LinkParams {
   double bitrate_bps = 20e6;   // the T800's 20 Mbit/s
@@ -28,6 +58,20 @@ struct LinkParams {
   Time latency_ns = 0;         // wire and switch delay, each way
   Time jitter_ns = 0;          // extra delay drawn uniformly from [0, jitter_ns]
   int ack_bits = 2;            // the T800 acknowledge packet
+  Jitter jitter;               // its shape (uniform: jitter_ns is the most)
+  LinkMode mode = LinkMode::synchronous;
+  int window = 64;             // pipelined: messages in flight per channel, 1 to kMostWindow
+
+  /// Whether a message's delay has a random part.
+  bool has_jitter() const {
+    switch (jitter.dist) {
+      case Jitter::Dist::uniform: return jitter_ns > 0;
+      case Jitter::Dist::normal: return jitter.mean_ns > 0 || jitter.sigma_ns > 0;
+      case Jitter::Dist::exponential: return jitter.mean_ns > 0;
+      case Jitter::Dist::lognormal: return jitter.median_ns > 0;
+    }
+    return false;
+  }
 
   /// Throws std::invalid_argument naming the first bad field and its valid range.
   void validate() const;
@@ -60,6 +104,8 @@ class Link {
     dir_[dir].bytes += bytes;
     return occupy(dir, now, transmission_ns(bytes), start);
   }
+  /// Whether the writer resumes when its message has left the line.
+  bool pipelined() const { return params_.mode == LinkMode::pipelined; }
   /// Sends the acknowledgement back against direction `dir`; returns its arrival time.
   Time acknowledge(int dir, Time now) { return occupy(1 - dir, now, ack_ns_, nullptr); }
 
@@ -77,11 +123,18 @@ class Link {
     d.busy_ns += duration;
     if (start) *start = s;
     Time arrival = d.free_at + params_.latency_ns;
-    if (d.rng) arrival += static_cast<Time>((*d.rng)() % static_cast<std::uint64_t>(params_.jitter_ns + 1));
+    if (d.rng) {
+      arrival += params_.jitter.dist == Jitter::Dist::uniform
+                     ? static_cast<Time>((*d.rng)() % static_cast<std::uint64_t>(params_.jitter_ns + 1))
+                     : shaped_jitter(*d.rng);
+    }
     arrival = std::max(arrival, d.last_arrival);  // a serial line delivers in order
     d.last_arrival = arrival;
     return arrival;
   }
+
+  // A draw of a jitter shape other than uniform.
+  [[gnu::noinline]] Time shaped_jitter(std::mt19937_64& rng) const;
 
   struct Direction {
     Time free_at = 0;        // the line is busy until then

@@ -2,7 +2,9 @@
 
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <vector>
 
 #include "csp/csp.hpp"
@@ -211,4 +213,186 @@ TEST_CASE("an ALT can wait for a message from a link") {
   n.k.run();
   CHECK(chosen == 0);
   CHECK(at == 2'200);  // 4 bytes x 11 bits at 20 Mbit/s
+}
+
+// ---- pipelined links ----------------------------------------------------------------------
+
+TEST_CASE("on a pipelined link the writer resumes when its message has left the line") {
+  TwoT800 n;
+  csp::LinkParams lp;
+  lp.latency_ns = 10'000;
+  lp.overhead_ns = 1'000;
+  lp.mode = csp::LinkMode::pipelined;
+  csp::Link& link = n.k.connect(n.a, 0, n.b, 0, lp);
+  csp::Channel<Block> c("c", &link);
+  Time written = -1, read = -1;
+  auto writer = [&]() -> Process {
+    co_await c.out().write(Block{});
+    written = co_await csp::now();
+  };
+  auto reader = [&]() -> Process {
+    (void)co_await c.in().read();
+    read = co_await csp::now();
+  };
+  n.k.spawn(n.a, writer().at(csp::Priority::high));
+  n.k.spawn(n.b, reader().at(csp::Priority::high));
+  n.k.run();
+  const Time t = 1'000 + 55'000;  // overhead + 100 bytes x 11 bits at 20 Mbit/s
+  CHECK(written == t);
+  CHECK(read == t + 10'000);
+  CHECK(link.busy_ns(1) == 0);  // no acknowledgement
+}
+
+TEST_CASE("a burst larger than a pipelined link's window waits for the oldest to be taken") {
+  TwoT800 n;
+  csp::LinkParams lp;
+  lp.latency_ns = 10'000;
+  lp.overhead_ns = 1'000;
+  lp.mode = csp::LinkMode::pipelined;
+  lp.window = 2;
+  csp::Link& link = n.k.connect(n.a, 0, n.b, 0, lp);
+  csp::Channel<Block> c("c", &link);
+  constexpr Time kT = 56'000, kL = 10'000, kR = 1'000'000;  // line time, latency, reader's start
+  std::vector<Time> resumed, taken;
+  auto writer = [&]() -> Process {
+    for (int i = 0; i < 6; ++i) {
+      Block b{};
+      b[0] = static_cast<std::uint8_t>(i);
+      co_await c.out().write(b);
+      resumed.push_back(co_await csp::now());
+    }
+  };
+  auto reader = [&]() -> Process {
+    co_await csp::sleep_until(kR);
+    for (int i = 0; i < 6; ++i) {
+      CHECK((co_await c.in().read())[0] == i);  // in order, each once
+      taken.push_back(co_await csp::now());
+    }
+  };
+  n.k.spawn(n.a, writer().at(csp::Priority::high));
+  n.k.spawn(n.b, reader().at(csp::Priority::high));
+  n.k.run();
+  // Two leave at once; the third waits for the reader to take the first at kR, then
+  // each write leaves as soon as the line is free, the window having room again.
+  CHECK(resumed == std::vector<Time>{kT, 2 * kT, kR + kT, kR + 2 * kT, kR + 3 * kT, kR + 4 * kT});
+  // The first two arrived long before kR; each later one after its line time and latency.
+  CHECK(taken == std::vector<Time>{kR, kR, kR + kT + kL, kR + 2 * kT + kL, kR + 3 * kT + kL, kR + 4 * kT + kL});
+}
+
+TEST_CASE("a pipelined link between threads is refused in one line") {
+  csp::Kernel k1, k2;
+  csp::Processor& a = k1.add_processor("A", csp::ProcessorKind::t800());
+  csp::Processor& b = k2.add_processor("B", csp::ProcessorKind::t800());
+  csp::LinkParams lp;
+  lp.mode = csp::LinkMode::pipelined;
+  csp::Link& link = k1.connect(a, 0, b, 0, lp);
+  csp::Channel<int> c("c", &link);
+  CHECK_THROWS_WITH_AS(c.set_kernels(&k1, &k2),
+                       "channel 'c' runs over pipelined link A:0-B:0 and joins processors run by different threads; a "
+                       "pipelined link works within one thread: valid: --clock virtual, --threads 1, or mode = "
+                       "\"synchronous\" on that link",
+                       std::invalid_argument);
+}
+
+TEST_CASE("a pipelined link's window is 1 to 1000000") {
+  csp::LinkParams lp;
+  lp.window = 0;
+  CHECK_THROWS_WITH_AS(lp.validate(), "link parameter window = 0 is out of range; valid: 1 to 1000000", std::invalid_argument);
+}
+
+// ---- jitter shapes --------------------------------------------------------------------------
+
+namespace {
+// The jitter of `n` messages, each sent long after the last arrived (so that the
+// in-order rule never holds one back).
+std::vector<double> jitter_draws(const csp::LinkParams& lp, int n) {
+  csp::Kernel k(7);
+  csp::Processor& a = k.add_processor("A", csp::ProcessorKind::host());
+  csp::Processor& b = k.add_processor("B", csp::ProcessorKind::host());
+  csp::Link& link = k.connect(a, 0, b, 0, lp);
+  std::vector<double> out;
+  for (int i = 0; i < n; ++i) {
+    const Time now = Time{i} * 10'000'000'000;  // 10 s apart
+    Time start = 0;
+    const Time arrival = link.send(0, now, 1, &start);
+    out.push_back(static_cast<double>(arrival - (start + link.transmission_ns(1) + lp.latency_ns)));
+  }
+  return out;
+}
+void check_moments(const std::vector<double>& x, double mean, double var, double kurtosis) {
+  const double n = static_cast<double>(x.size());
+  double m = 0;
+  for (double v : x) m += v;
+  m /= n;
+  double s2 = 0;
+  for (double v : x) s2 += (v - m) * (v - m);
+  s2 /= n - 1;
+  CAPTURE(m);
+  CAPTURE(s2);
+  // Five standard errors: of the mean, sigma/sqrt(n); of the variance, sigma^2 sqrt((kurtosis-1)/n).
+  CHECK(std::abs(m - mean) < 5 * std::sqrt(var / n));
+  CHECK(std::abs(s2 - var) < 5 * var * std::sqrt((kurtosis - 1) / n));
+}
+}  // namespace
+
+TEST_CASE("each jitter shape has its mean and variance, seeded, and never reorders") {
+  constexpr int kN = 20'000;
+  csp::LinkParams lp;
+  lp.latency_ns = 5'000;
+  SUBCASE("uniform [0, max]") {
+    lp.jitter_ns = 10'000;
+    const double b = 10'001;  // whole nanoseconds 0 to 10000
+    check_moments(jitter_draws(lp, kN), 5'000, (b * b - 1) / 12, 1.8);
+  }
+  SUBCASE("normal, truncated at 0") {
+    lp.jitter.dist = csp::Jitter::Dist::normal;
+    lp.jitter.mean_ns = 20'000;
+    lp.jitter.sigma_ns = 20'000;
+    const double mu = 20'000, s = 20'000, alpha = -mu / s;
+    const double phi = std::exp(-alpha * alpha / 2) / std::sqrt(2 * M_PI);
+    const double z = 0.5 * std::erfc(alpha / std::sqrt(2.0));
+    const double lambda = phi / z;
+    check_moments(jitter_draws(lp, kN), mu + s * lambda, s * s * (1 + alpha * lambda - lambda * lambda), 3);
+  }
+  SUBCASE("exponential") {
+    lp.jitter.dist = csp::Jitter::Dist::exponential;
+    lp.jitter.mean_ns = 30'000;
+    check_moments(jitter_draws(lp, kN), 30'000, 30'000.0 * 30'000, 9);
+  }
+  SUBCASE("lognormal") {
+    lp.jitter.dist = csp::Jitter::Dist::lognormal;
+    lp.jitter.median_ns = 10'000;
+    lp.jitter.sigma = 0.5;
+    const double s2 = 0.25, m = 10'000 * std::exp(s2 / 2);
+    const double kurtosis = std::exp(4 * s2) + 2 * std::exp(3 * s2) + 3 * std::exp(2 * s2) - 3;
+    check_moments(jitter_draws(lp, kN), m, m * m * (std::exp(s2) - 1), kurtosis);
+  }
+  CHECK(jitter_draws(lp, 100) == jitter_draws(lp, 100));
+}
+
+TEST_CASE("a heavy-tailed jitter still delivers a direction in order") {
+  TwoT800 n;
+  csp::LinkParams lp;
+  lp.mode = csp::LinkMode::pipelined;
+  lp.window = 1000;
+  lp.jitter.dist = csp::Jitter::Dist::lognormal;
+  lp.jitter.median_ns = 100'000;
+  lp.jitter.sigma = 1.5;
+  csp::Link& link = n.k.connect(n.a, 0, n.b, 0, lp);
+  csp::Channel<int> c("c", &link);
+  std::vector<Time> at;
+  auto writer = [&]() -> Process {
+    for (int i = 0; i < 500; ++i) co_await c.out().write(i);
+  };
+  auto reader = [&]() -> Process {
+    for (int i = 0; i < 500; ++i) {
+      CHECK(co_await c.in().read() == i);
+      at.push_back(co_await csp::now());
+    }
+  };
+  n.k.spawn(n.a, writer().at(csp::Priority::high));
+  n.k.spawn(n.b, reader().at(csp::Priority::high));
+  n.k.run();
+  REQUIRE(at.size() == 500);
+  CHECK(std::is_sorted(at.begin(), at.end()));
 }
