@@ -40,18 +40,24 @@ enum class AfterTaken {
 };
 
 /// Holds only the newest value: the writer never waits, older values are dropped.
+/// With `loss` > 0 each value read is dropped with that probability, as if it had been
+/// lost on its way (the writer's write completed); the draws are the buffer process's
+/// own seeded stream (csp::rng()), so a seed gives the same drops.
 ///   in  in : T, from the writer
 ///   out out: T, the newest value, to the reader
 template <class T>
-Process overwriting_buffer(In<T> in, Out<T> out, AfterTaken after = AfterTaken::wait) {
+Process overwriting_buffer(In<T> in, Out<T> out, AfterTaken after = AfterTaken::wait, double loss = 0) {
+  if (!(loss >= 0 && loss <= 1)) throw std::invalid_argument("overwriting_buffer on channel '" + in.name() + "': loss must be 0 to 1");
+  auto lost = [loss] { return loss > 0 && static_cast<double>(rng()() >> 11) * 0x1p-53 < loss; };
   std::optional<T> newest;
   for (;;) {
     if (!newest) {
-      newest = co_await in.read();
+      T v = co_await in.read();
+      if (!lost()) newest = std::move(v);
       continue;
     }
     // The input comes first: a value that has just arrived replaces the one offered.
-    co_await pri_alt(on(in, [&](T v) { newest = std::move(v); }),
+    co_await pri_alt(on(in, [&](T v) { if (!lost()) newest = std::move(v); }),
                      send(out, *newest, [&] {
                        if (after == AfterTaken::wait) newest.reset();
                      }));

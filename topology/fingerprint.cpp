@@ -81,7 +81,7 @@ std::uint64_t fnv1a64(std::string_view s) {
 
 std::string fingerprint(const Topology& t) {
   Canon c;
-  c.tag("patchpanel topology 1");
+  c.tag("patchpanel topology 2");
   c.tag("routing").tag(t.strict_routing ? "strict" : "store-and-forward");
   c.tag("domain").integer(t.domain).tag("lease_ms").integer(t.lease_ms);
   // Hosts by name: their order in the file only gives default participant indices.
@@ -90,11 +90,15 @@ std::string fingerprint(const Topology& t) {
   std::sort(hosts.begin(), hosts.end());
   c.tag("hosts");
   for (const std::string& h : hosts) c.str(h);
+  for (const KindSpec& k : t.kinds) c.tag("kind").str(k.name).real(k.mips).real(k.mflops).integer(k.links);
   for (const ProcessorSpec& p : t.processors) c.tag("processor").str(p.id).str(p.kind).str(p.host);
   for (const LinkSpec& l : t.links) {
     c.tag("link").str(l.a).integer(l.port_a).str(l.b).integer(l.port_b);
     c.real(l.params.bitrate_bps).integer(l.params.bits_per_byte).integer(l.params.ack_bits);
     c.integer(l.params.latency_ns).integer(l.params.jitter_ns).integer(l.params.overhead_ns);
+    const csp::Jitter& j = l.params.jitter;
+    c.tag("jitter").integer(static_cast<int>(j.dist)).real(j.mean_ns).real(j.sigma_ns).real(j.median_ns).real(j.sigma);
+    c.tag(l.params.mode == csp::LinkMode::pipelined ? "pipelined" : "synchronous").integer(l.params.window);
   }
   for (const ProcessSpec& p : t.processes) {
     c.tag("process").str(p.name).str(p.type).str(p.processor).tag(p.priority == csp::Priority::high ? "high" : "low");
@@ -103,6 +107,7 @@ std::string fingerprint(const Topology& t) {
   for (const ChannelSpec& ch : t.channels) {
     c.tag("channel").str(ch.from_process).str(ch.from_port).str(ch.to_process).str(ch.to_port);
     c.integer(static_cast<int>(ch.buffer)).integer(static_cast<std::int64_t>(ch.capacity)).tag(ch.bus ? "bus" : "link");
+    c.tag("loss").real(ch.loss);
   }
   c.tag("scenario").node(t.scenario);
   return fmt::format("{:016x}", fnv1a64(c.text()));

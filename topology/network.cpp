@@ -133,7 +133,7 @@ Network::Network(const std::function<csp::Kernel&(const std::string&)>& kernel_o
   for (const auto& p : t.processors) {
     csp::Kernel& k = kernel_of(p.id);
     kernels[p.id] = &k;
-    k.add_processor(p.id, kind_of(p.kind));
+    k.add_processor(p.id, kind_of(t, p.kind));
   }
   auto processor = [&](const std::string& id) -> csp::Processor& { return kernels.at(id)->processor(id); };
   std::map<std::pair<std::string, std::string>, csp::Link*> between;
@@ -196,8 +196,8 @@ Network::Network(const std::function<csp::Kernel&(const std::string&)>& kernel_o
     if (c.buffer != ChannelSpec::Buffer::none && here(to.processor)) {
       channels_.push_back(m.make_channel(name + " (buffered)", nullptr));
       csp::ChannelCore* out = channels_.back().get();
-      csp::Process b = c.buffer == ChannelSpec::Buffer::overwrite ? m.overwrite(last, out)
-                       : c.buffer == ChannelSpec::Buffer::latest  ? m.latest(last, out)
+      csp::Process b = c.buffer == ChannelSpec::Buffer::overwrite ? m.overwrite(last, out, c.loss)
+                       : c.buffer == ChannelSpec::Buffer::latest  ? m.latest(last, out, c.loss)
                                                                   : m.fifo(last, out, c.capacity);
       kernels.at(to.processor)->spawn(processor(to.processor), std::move(b).at(csp::Priority::high), fmt::format("buffer {}", name));
       ++processes_;

@@ -17,7 +17,70 @@ namespace topology {
 
 namespace {
 
-const std::set<std::string> kKinds = {"t800", "host"};
+const std::vector<std::string> kBuiltinKinds = {"host", "t800"};
+
+// The [[kind]] tables: names unique and not built-in, speeds and link counts in range.
+std::vector<KindSpec> kinds(toml::table& root, const std::string& file) {
+  std::vector<KindSpec> out;
+  for (const toml::table* k : tables(root, "kind", file, {"name", "mips", "mflops", "links"})) {
+    KindSpec s;
+    s.where = where(file, k->source());
+    s.name = name(*k, "name", file, "kind");
+    const Where nw = where(file, k->get("name")->source());
+    if (std::find(kBuiltinKinds.begin(), kBuiltinKinds.end(), s.name) != kBuiltinKinds.end()) {
+      throw Error(nw, fmt::format("kind '{}' is built in; give a declared kind another name (built in: host, t800)", s.name));
+    }
+    for (const KindSpec& o : out) {
+      if (o.name == s.name) throw Error(nw, fmt::format("kind '{}' is defined twice; first at {}", shown(s.name), o.where.str()));
+    }
+    const std::string what = fmt::format("kind '{}'", shown(s.name));
+    // From a thousandth of a T800 to a thousand times a workstation.
+    s.mips = num(*k, "mips", 10, 0.01, 1e6, file, what);
+    s.mflops = num(*k, "mflops", 1.5, 0.0015, 1e6, file, what);
+    s.links = whole(*k, "links", 4, 1, kMostLinks, file, what);
+    out.push_back(s);
+  }
+  return out;
+}
+
+// A link's [jitter] table, or its jitter_us (uniform); not both.
+void jitter(const toml::table& l, csp::LinkParams& p, const std::string& file, const std::string& what) {
+  const toml::node* n = l.get("jitter");
+  if (!n) {
+    p.jitter_ns = static_cast<csp::Time>(num(l, "jitter_us", 0, 0, 1e9, file, what) * 1e3);
+    return;
+  }
+  if (l.get("jitter_us")) {
+    throw Error(where(file, l.get("jitter_us")->source()),
+                fmt::format("{}: give 'jitter_us' or 'jitter', not both; jitter_us = X is jitter = {{ dist = \"uniform\", max_us = X }}", what));
+  }
+  const toml::table* j = n->as_table();
+  if (!j) throw Error(where(file, n->source()), fmt::format("{}: 'jitter' must be a table, like {{ dist = \"normal\", mean_us = 50, sigma_us = 20 }}", what));
+  const std::string dist = text(*j, "dist", file, what + " jitter");
+  const std::string jw = what + " jitter";
+  auto us = [&](const char* key) { return num(*j, key, 0, 0, 1e9, file, jw) * 1e3; };
+  if (dist == "uniform") {
+    check_keys(*j, {"dist", "max_us"}, file, what + " jitter (uniform)");
+    p.jitter_ns = static_cast<csp::Time>(us("max_us"));
+  } else if (dist == "normal") {
+    check_keys(*j, {"dist", "mean_us", "sigma_us"}, file, what + " jitter (normal)");
+    p.jitter.dist = csp::Jitter::Dist::normal;
+    p.jitter.mean_ns = us("mean_us");
+    p.jitter.sigma_ns = us("sigma_us");
+  } else if (dist == "exponential") {
+    check_keys(*j, {"dist", "mean_us"}, file, what + " jitter (exponential)");
+    p.jitter.dist = csp::Jitter::Dist::exponential;
+    p.jitter.mean_ns = us("mean_us");
+  } else if (dist == "lognormal") {
+    check_keys(*j, {"dist", "median_us", "sigma"}, file, what + " jitter (lognormal)");
+    p.jitter.dist = csp::Jitter::Dist::lognormal;
+    p.jitter.median_ns = us("median_us");
+    p.jitter.sigma = num(*j, "sigma", 0, 0, 5, file, jw);
+  } else {
+    throw Error(where(file, j->get("dist")->source()),
+                fmt::format("{}: jitter dist \"{}\" is not known; valid: exponential, lognormal, normal, uniform", what, shown(dist)));
+  }
+}
 
 // "proc:port" for a link end, or "proc.port" for a channel end.
 std::pair<std::string, std::string> split(const std::string& s, char sep, const Where& w, const std::string& what,
@@ -85,6 +148,19 @@ csp::ProcessorKind kind_of(const std::string& k) {
   return k == "host" ? csp::ProcessorKind::host() : csp::ProcessorKind::t800();
 }
 
+csp::ProcessorKind kind_of(const Topology& t, const std::string& k) {
+  for (const KindSpec& d : t.kinds) {
+    if (d.name != k) continue;
+    csp::ProcessorKind c = csp::ProcessorKind::t800();  // a T800's ticks
+    c.name = d.name;
+    c.mips = d.mips;
+    c.mflops = d.mflops;
+    c.max_links = d.links;
+    return c;
+  }
+  return kind_of(k);
+}
+
 std::string join(const std::vector<std::string>& v) {
   constexpr std::size_t kMost = 20;  // a network of thousands still gives one readable line
   std::string s;
@@ -126,13 +202,13 @@ Topology parse(const std::string& source, const std::string& file, const Registr
   Topology t;
   t.file = file;
   for (const auto& [key, node] : root) {
-    static const std::set<std::string> known = {"network", "processor", "link", "process", "channel", "scenario", "host"};
+    static const std::set<std::string> known = {"network", "kind", "processor", "link", "process", "channel", "scenario", "host"};
     if (key.str() == "hosts") {
       throw Error(where(file, key.source()), "a [hosts] table is no longer read; give each host a [[host]] table with its name "
                                              "(and address, interface, participant)");
     }
     if (!known.count(std::string(key.str()))) {
-      throw Error(where(file, key.source()), fmt::format("unknown section '{}'; valid: channel, host, link, network, process, processor, scenario", shown(key.str())));
+      throw Error(where(file, key.source()), fmt::format("unknown section '{}'; valid: channel, host, kind, link, network, process, processor, scenario", shown(key.str())));
     }
   }
   for (const char* key : {"network", "scenario"}) {
@@ -167,14 +243,18 @@ Topology parse(const std::string& source, const std::string& file, const Registr
   for (const HostSpec& h : t.hosts) host_names.push_back(h.name);
   const std::vector<std::string> one_host = {kLocalHost};
 
-  // Processors.
+  // Processor kinds, then processors.
+  t.kinds = kinds(root, file);
+  std::vector<std::string> kind_names = kBuiltinKinds;
+  for (const KindSpec& k : t.kinds) kind_names.push_back(k.name);
+  std::sort(kind_names.begin(), kind_names.end());
   std::map<std::string, const ProcessorSpec*> procs;
   for (const toml::table* p : tables(root, "processor", file, {"id", "kind", "host"})) {
     ProcessorSpec s{name(*p, "id", file, "processor"), text(*p, "kind", file, "processor", "t800"),
                     text(*p, "host", file, "processor", kLocalHost.c_str()), where(file, p->source())};
-    if (!kKinds.count(s.kind)) {
+    if (std::find(kind_names.begin(), kind_names.end(), s.kind) == kind_names.end()) {
       throw Error(where(file, p->get("kind")->source()),
-                  fmt::format("processor '{}': kind \"{}\" is not known; valid: host, t800", shown(s.id), shown(s.kind)));
+                  fmt::format("processor '{}': kind \"{}\" is not known; valid: {}", shown(s.id), shown(s.kind), join(kind_names)));
     }
     // With hosts, each processor names its own: a default would hide a forgotten one.
     if (!t.hosts.empty() && !p->get("host")) {
@@ -209,7 +289,7 @@ Topology parse(const std::string& source, const std::string& file, const Registr
   // Links.
   std::map<std::pair<std::string, int>, const toml::table*> used;
   std::map<std::string, std::vector<std::string>> neighbours;
-  for (const toml::table* l : tables(root, "link", file, {"a", "b", "bitrate_mbps", "latency_us", "jitter_us", "overhead_us"})) {
+  for (const toml::table* l : tables(root, "link", file, {"a", "b", "bitrate_mbps", "latency_us", "jitter_us", "jitter", "overhead_us", "mode", "window"})) {
     const Where w = where(file, l->source());
     LinkSpec s;
     s.where = w;
@@ -221,7 +301,7 @@ Topology parse(const std::string& source, const std::string& file, const Registr
       const Where ew = where(file, l->get(keys[i])->source());
       auto [id, port] = split(end, ':', ew, "link end", "00:2");
       const ProcessorSpec& p = processor(id, ew, "link to");
-      const int max = kind_of(p.kind).max_links;
+      const int max = kind_of(t, p.kind).max_links;
       const std::optional<long> n = digits(port, 3);
       if (!n || *n >= max) {
         throw Error(ew, fmt::format("link {}: processor '{}' ({}) has {} links, numbered 0 to {}; found link \"{}\"", shown(end),
@@ -237,8 +317,18 @@ Topology parse(const std::string& source, const std::string& file, const Registr
     // Up to 1 Tbit/s, and times up to 1000 s: in nanoseconds they fit csp::Time.
     s.params.bitrate_bps = num(*l, "bitrate_mbps", 20, 1e-6, 1e6, file, what) * 1e6;
     s.params.latency_ns = static_cast<csp::Time>(num(*l, "latency_us", 0, 0, 1e9, file, what) * 1e3);
-    s.params.jitter_ns = static_cast<csp::Time>(num(*l, "jitter_us", 0, 0, 1e9, file, what) * 1e3);
+    jitter(*l, s.params, file, what);
     s.params.overhead_ns = static_cast<csp::Time>(num(*l, "overhead_us", 0, 0, 1e9, file, what) * 1e3);
+    const std::string mode = text(*l, "mode", file, what, "synchronous");
+    if (mode != "synchronous" && mode != "pipelined") {
+      throw Error(where(file, l->get("mode")->source()),
+                  fmt::format("{}: mode \"{}\" is not known; valid: pipelined, synchronous", what, shown(mode)));
+    }
+    s.params.mode = mode == "pipelined" ? csp::LinkMode::pipelined : csp::LinkMode::synchronous;
+    if (l->get("window") && s.params.mode != csp::LinkMode::pipelined) {
+      throw Error(where(file, l->get("window")->source()), fmt::format("{}: 'window' applies to mode = \"pipelined\" only", what));
+    }
+    s.params.window = whole(*l, "window", s.params.window, 1, csp::kMostWindow, file, what);
     if (s.a == s.b) throw Error(w, fmt::format("{}: a link needs two different processors", what));
     neighbours[s.a].push_back(s.b);
     neighbours[s.b].push_back(s.a);
@@ -282,7 +372,7 @@ Topology parse(const std::string& source, const std::string& file, const Registr
 
   // Channels, each with its route.
   std::map<std::pair<std::string, std::string>, Where> wired;
-  for (const toml::table* c : tables(root, "channel", file, {"from", "to", "buffer", "via"})) {
+  for (const toml::table* c : tables(root, "channel", file, {"from", "to", "buffer", "via", "loss"})) {
     ChannelSpec s;
     s.where = where(file, c->source());
     const PortDecl* ends[2] = {nullptr, nullptr};
@@ -340,6 +430,15 @@ Topology parse(const std::string& source, const std::string& file, const Registr
       throw Error(where(file, c->get("via")->source()), fmt::format("channel via \"{}\" is not known; valid: link, bus", shown(via)));
     }
     s.bus = via == "bus";
+    if (const toml::node* loss = c->get("loss")) {
+      // Only a reader that takes the newest value can live without some of them.
+      if (s.buffer != ChannelSpec::Buffer::overwrite && s.buffer != ChannelSpec::Buffer::latest) {
+        throw Error(where(file, loss->source()),
+                    fmt::format("channel {}: a synchronous channel cannot lose a value; 'loss' needs buffer = \"latest\" or \"overwrite\"",
+                                label));
+      }
+      s.loss = num(*c, "loss", 0, 0, 1, file, fmt::format("channel {}", label));
+    }
     // The route: processors on different ends need a link, or a path when routing allows.
     const std::string& a = by_name.at(s.from_process)->processor;
     const std::string& b = by_name.at(s.to_process)->processor;

@@ -59,8 +59,8 @@ struct MessageType {
   std::function<std::unique_ptr<csp::ChannelCore>(std::string name, csp::Link* link)> make_channel;
   std::function<csp::Process(csp::ChannelCore* in, csp::ChannelCore* out)> forward;
   std::function<csp::Process(csp::ChannelCore* in, csp::ChannelCore* out, std::size_t n)> fifo;
-  std::function<csp::Process(csp::ChannelCore* in, csp::ChannelCore* out)> overwrite;
-  std::function<csp::Process(csp::ChannelCore* in, csp::ChannelCore* out)> latest;
+  std::function<csp::Process(csp::ChannelCore* in, csp::ChannelCore* out, double loss)> overwrite;
+  std::function<csp::Process(csp::ChannelCore* in, csp::ChannelCore* out, double loss)> latest;
 
   template <class T>
   static MessageType of(std::string name);
@@ -128,6 +128,17 @@ class Registry {
 
 // ---- the file's contents ------------------------------------------------------------------
 
+/// A processor kind declared in the file ([[kind]]): a T800's ticks with its own speed
+/// and number of links.
+struct KindSpec {
+  std::string name;
+  double mips = 10, mflops = 1.5;
+  int links = 4;
+  Where where;
+};
+/// The most links a declared kind may have (the built-in host's).
+inline constexpr int kMostLinks = 64;
+
 struct ProcessorSpec {
   std::string id, kind, host;
   Where where;
@@ -148,6 +159,7 @@ struct ChannelSpec {
   std::string from_process, from_port, to_process, to_port;
   enum class Buffer { none, overwrite, latest, fifo } buffer = Buffer::none;
   std::size_t capacity = 0;
+  double loss = 0;   // overwrite or latest only: the probability that a value is dropped at the buffer
   bool bus = false;  // via = "bus": a hardware path (a camera's pixel bus, a motor's interface), no link
   std::vector<std::string> route;  // processors from the writer's to the reader's (one if they are the same, or bus)
   Where where;
@@ -179,6 +191,7 @@ struct Topology {
   int domain = 0;      // Cyclone DDS domain id, 0 to kMaxDomain
   int lease_ms = 50;   // each host's liveliness lease, 1 to 60000 ms
   std::vector<HostSpec> hosts;  // empty: one host, kLocalHost
+  std::vector<KindSpec> kinds;  // declared in the file, beside the built-in t800 and host
   std::vector<ProcessorSpec> processors;
   std::vector<LinkSpec> links;
   std::vector<ProcessSpec> processes;
@@ -298,8 +311,10 @@ class Network {
   std::size_t processes_ = 0;
 };
 
-/// The CPU model of a processor kind named in a file ("t800" or "host").
+/// The CPU model of a built-in processor kind ("t800" or "host").
 csp::ProcessorKind kind_of(const std::string& kind);
+/// The CPU model of a kind a processor of `t` names: built-in or declared ([[kind]]).
+csp::ProcessorKind kind_of(const Topology& t, const std::string& kind);
 /// Throws Error at the first key of `t` not in `known`: "unknown key 'k' in `in`; known: ...".
 void check_keys(const toml::table& t, std::vector<std::string> known, const std::string& file, const std::string& in);
 /// "a, b, c" (or "(none)"; the first 20, then how many more), each name as shown().
@@ -330,9 +345,11 @@ MessageType MessageType::of(std::string name) {
   auto out = [](csp::ChannelCore* c) { return csp::Out<T>(static_cast<csp::Channel<T>*>(c)); };
   m.forward = [=](csp::ChannelCore* i, csp::ChannelCore* o) { return detail::forward<T>(in(i), out(o)); };
   m.fifo = [=](csp::ChannelCore* i, csp::ChannelCore* o, std::size_t n) { return csp::fifo_buffer<T>(in(i), out(o), n); };
-  m.overwrite = [=](csp::ChannelCore* i, csp::ChannelCore* o) { return csp::overwriting_buffer<T>(in(i), out(o)); };
-  m.latest = [=](csp::ChannelCore* i, csp::ChannelCore* o) {
-    return csp::overwriting_buffer<T>(in(i), out(o), csp::AfterTaken::repeat);
+  m.overwrite = [=](csp::ChannelCore* i, csp::ChannelCore* o, double loss) {
+    return csp::overwriting_buffer<T>(in(i), out(o), csp::AfterTaken::wait, loss);
+  };
+  m.latest = [=](csp::ChannelCore* i, csp::ChannelCore* o, double loss) {
+    return csp::overwriting_buffer<T>(in(i), out(o), csp::AfterTaken::repeat, loss);
   };
   return m;
 }
