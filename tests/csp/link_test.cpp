@@ -294,6 +294,50 @@ TEST_CASE("a pipelined link between threads is refused in one line") {
                        std::invalid_argument);
 }
 
+TEST_CASE("a pipelined link between hosts is refused in one line") {
+  csp::Kernel k;
+  csp::Processor& a = k.add_processor("A", csp::ProcessorKind::t800());
+  csp::Processor& b = k.add_processor("B", csp::ProcessorKind::t800());
+  csp::LinkParams lp;
+  lp.mode = csp::LinkMode::pipelined;
+  csp::Link& link = k.connect(a, 0, b, 0, lp);
+  csp::Channel<int> c("c", &link);
+  CHECK_THROWS_WITH_AS(c.set_remote(nullptr, k, true), doctest::Contains("and joins processors on different hosts"),
+                       std::invalid_argument);
+}
+
+TEST_CASE("poison on a pipelined link drops what was not taken and fails a writer waiting for room") {
+  TwoT800 n;
+  csp::LinkParams lp;
+  lp.latency_ns = 1'000'000;
+  lp.mode = csp::LinkMode::pipelined;
+  lp.window = 2;
+  csp::Link& link = n.k.connect(n.a, 0, n.b, 0, lp);
+  csp::Channel<int> c("c", &link);
+  int written = 0;
+  bool writer_poisoned = false;
+  auto writer = [&]() -> Process {
+    try {
+      for (int i = 0; i < 3; ++i) {
+        co_await c.out().write(i);
+        ++written;
+      }
+    } catch (const csp::Poisoned&) {
+      writer_poisoned = true;
+    }
+  };
+  auto poisoner = [&]() -> Process {
+    co_await csp::sleep_until(10'000);  // two values in flight, the third waiting for room
+    c.in().poison();
+  };
+  n.k.spawn(n.a, writer().at(csp::Priority::high));
+  n.k.spawn(n.b, poisoner().at(csp::Priority::high));
+  n.k.run();
+  CHECK(written == 2);  // both left the line before the poison: those writes completed
+  CHECK(writer_poisoned);
+  CHECK(c.input_ready());  // poisoned: a reader would be told at once
+}
+
 TEST_CASE("a pipelined link's window is 1 to 1000000") {
   csp::LinkParams lp;
   lp.window = 0;
