@@ -11,195 +11,75 @@
 #include <optional>
 #include <set>
 
+#include "topology/reading.hpp"
+
 namespace topology {
 
 namespace {
-Where where(const std::string& file, const toml::source_region& s) {
-  return {file, static_cast<int>(s.begin.line), static_cast<int>(s.begin.column)};
-}
-}  // namespace
 
-// A table may hold only the keys its section defines: a misspelt key is an error, not
-// a value silently left at its default.
-void check_keys(const toml::table& t, std::vector<std::string> known, const std::string& file, const std::string& in) {
-  for (const auto& [key, node] : t) {
-    if (std::find(known.begin(), known.end(), key.str()) == known.end()) {
-      std::sort(known.begin(), known.end());
-      throw Error(where(file, key.source()),
-                  fmt::format("unknown key '{}' in {}; known: {}", shown(key.str()), in, join(known)));
+const std::vector<std::string> kBuiltinKinds = {"host", "t800"};
+
+// The [[kind]] tables: names unique and not built-in, speeds and link counts in range.
+std::vector<KindSpec> kinds(toml::table& root, const std::string& file) {
+  std::vector<KindSpec> out;
+  for (const toml::table* k : tables(root, "kind", file, {"name", "mips", "mflops", "links"})) {
+    KindSpec s;
+    s.where = where(file, k->source());
+    s.name = name(*k, "name", file, "kind");
+    const Where nw = where(file, k->get("name")->source());
+    if (std::find(kBuiltinKinds.begin(), kBuiltinKinds.end(), s.name) != kBuiltinKinds.end()) {
+      throw Error(nw, fmt::format("kind '{}' is built in; give a declared kind another name (built in: host, t800)", s.name));
     }
-  }
-}
-
-namespace {
-
-// What a value is, for "found ..." in messages.
-std::string found(const toml::node& n) {
-  if (n.is_string()) return "a string";
-  if (n.is_integer()) return "an integer";
-  if (n.is_floating_point()) return fmt::format("{}", *n.value<double>());
-  if (n.is_boolean()) return "a boolean";
-  if (n.is_array()) return "an array";
-  if (n.is_table()) return "a table";
-  return "a date or time";
-}
-
-// Reads the tables of an array-of-tables key ([[processor]] and the like), each with
-// only the keys it may hold.
-std::vector<toml::table*> tables(toml::table& root, const char* key, const std::string& file,
-                                 const std::vector<std::string>& keys) {
-  std::vector<toml::table*> out;
-  toml::node* n = root.get(key);
-  if (!n) return out;
-  toml::array* a = n->as_array();
-  if (!a) throw Error(where(file, n->source()), fmt::format("'{}' must be an array of tables ([[{}]])", key, key));
-  for (toml::node& e : *a) {
-    if (!e.is_table()) throw Error(where(file, e.source()), fmt::format("each '{}' entry must be a table", key));
-    check_keys(*e.as_table(), keys, file, fmt::format("[[{}]]", key));
-    out.push_back(e.as_table());
-  }
-  return out;
-}
-
-// A required or optional string field, with a clear message when it is the wrong type.
-std::string text(const toml::table& t, const char* key, const std::string& file, const std::string& what,
-                 const char* fallback = nullptr) {
-  const toml::node* n = t.get(key);
-  if (!n) {
-    if (fallback) return fallback;
-    throw Error(where(file, t.source()), fmt::format("{} needs '{}' (a string)", what, key));
-  }
-  if (!n->is_string()) throw Error(where(file, n->source()), fmt::format("{}: '{}' must be a string", what, key));
-  return n->as_string()->get();
-}
-
-// A name others refer to: a string, not empty.
-std::string name(const toml::table& t, const char* key, const std::string& file, const std::string& what) {
-  std::string s = text(t, key, file, what);
-  if (s.empty()) throw Error(where(file, t.get(key)->source()), fmt::format("{}: '{}' must not be empty", what, key));
-  return s;
-}
-
-// A finite number in [lo, hi] (an integer is a number too).
-double num(const toml::table& t, const char* key, double fallback, double lo, double hi, const std::string& file,
-           const std::string& what) {
-  const toml::node* n = t.get(key);
-  if (!n) return fallback;
-  if (!n->is_number()) throw Error(where(file, n->source()), fmt::format("{}: '{}' must be a number, found {}", what, key, found(*n)));
-  const double v = *n->value<double>();
-  if (!(v >= lo && v <= hi)) {  // NaN fails both
-    throw Error(where(file, n->source()), fmt::format("{}: '{}' = {} is out of range; valid: {} to {}", what, key, v, lo, hi));
-  }
-  return v;
-}
-
-// A finite integer in [lo, hi], written as one (0.5 and 1.0 are refused).
-int whole(const toml::table& t, const char* key, int fallback, int lo, int hi, const std::string& file, const std::string& what) {
-  const toml::node* n = t.get(key);
-  if (!n) return fallback;
-  if (!n->is_integer()) throw Error(where(file, n->source()), fmt::format("{}: '{}' must be an integer, found {}", what, key, found(*n)));
-  const std::int64_t v = *n->value<std::int64_t>();
-  if (v < lo || v > hi) throw Error(where(file, n->source()), fmt::format("{}: '{}' = {} is out of range; valid: {} to {}", what, key, v, lo, hi));
-  return static_cast<int>(v);
-}
-
-// Digits only, at most `max_digits` of them: no sign, space or suffix ("+0", "4xyz").
-std::optional<long> digits(std::string_view s, std::size_t max_digits) {
-  if (s.empty() || s.size() > max_digits) return std::nullopt;
-  long n = 0;
-  for (char c : s) {
-    if (c < '0' || c > '9') return std::nullopt;
-    n = n * 10 + (c - '0');
-  }
-  return n;
-}
-
-const std::set<std::string> kKinds = {"t800", "host"};
-
-// An IPv4 address as a dotted quad: four numbers 0 to 255, plain digits, no leading zero
-// (inet_aton would read "010" as octal).
-bool ipv4(std::string_view s) {
-  for (int part = 0; part < 4; ++part) {
-    const auto dot = s.find('.');
-    if ((part < 3) == (dot == std::string_view::npos)) return false;
-    const std::string_view n = s.substr(0, dot);
-    const std::optional<long> v = digits(n, 3);
-    if (!v || *v > 255 || (n.size() > 1 && n[0] == '0')) return false;
-    s = part < 3 ? s.substr(dot + 1) : std::string_view{};
-  }
-  return true;
-}
-
-// A host's name goes into DDS names and command lines: letters, digits, '_' and '-'.
-bool identifier(std::string_view s) {
-  constexpr std::size_t kMostChars = 64;
-  return !s.empty() && s.size() <= kMostChars && std::all_of(s.begin(), s.end(), [](char c) {
-    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' || c == '-';
-  });
-}
-
-// A network interface's name as Linux allows it (IFNAMSIZ), or an address Cyclone takes
-// in its place: 1 to 15 printable characters, no '/' or space.
-bool interface_name(std::string_view s) {
-  return !s.empty() && s.size() <= 15 && std::all_of(s.begin(), s.end(), [](char c) { return c > ' ' && c < 127 && c != '/'; });
-}
-
-// Two hosts whose Cyclone participants would take the same ports, in file order; the
-// message says which ports.
-std::optional<std::string> port_clash(const Topology& t) {
-  for (std::size_t j = 0; j < t.hosts.size(); ++j) {
-    for (std::size_t i = 0; i < j; ++i) {
-      const HostSpec& a = t.hosts[i];
-      const HostSpec& b = t.hosts[j];
-      if (a.address != b.address || a.participant != b.participant) continue;
-      const auto [p, q] = cyclone_ports(t.domain, a.participant);
-      return fmt::format("hosts '{}' and '{}' both at {} with participant index {} (Cyclone's ports {} and {} for domain {}); "
-                         "valid: a different address or participant index (0 to {}) for one of them",
-                         a.name, b.name, a.address, a.participant, p, q, t.domain, kMaxParticipant);
+    for (const KindSpec& o : out) {
+      if (o.name == s.name) throw Error(nw, fmt::format("kind '{}' is defined twice; first at {}", shown(s.name), o.where.str()));
     }
-  }
-  return std::nullopt;
-}
-
-// The [[host]] tables: names, addresses, interfaces, participant indices (by default
-// the host's place in the file), each checked; then no two on the same ports.
-std::vector<HostSpec> hosts(toml::table& root, const Topology& t) {
-  const std::string& file = t.file;
-  std::vector<HostSpec> out;
-  for (const toml::table* h : tables(root, "host", file, {"name", "address", "interface", "participant"})) {
-    HostSpec s;
-    s.where = where(file, h->source());
-    s.name = name(*h, "name", file, "host");
-    const Where nw = where(file, h->get("name")->source());
-    if (!identifier(s.name)) {
-      throw Error(nw, fmt::format("host '{}': a host's name is 1 to 64 letters, digits, '_' or '-'", shown(s.name)));
-    }
-    for (const HostSpec& o : out) {
-      if (o.name == s.name) throw Error(nw, fmt::format("host '{}' is defined twice; first at {}", s.name, o.where.str()));
-    }
-    const std::string what = fmt::format("host '{}'", s.name);
-    s.address = text(*h, "address", file, what, "127.0.0.1");
-    if (!ipv4(s.address)) {
-      throw Error(where(file, h->get("address")->source()),
-                  fmt::format("{}: address \"{}\" is not an IPv4 address; valid: a dotted quad like 127.0.0.1", what, shown(s.address)));
-    }
-    s.interface = text(*h, "interface", file, what, "");
-    if (h->get("interface") && !interface_name(s.interface)) {
-      throw Error(where(file, h->get("interface")->source()),
-                  fmt::format("{}: interface \"{}\" is not a network interface's name; valid: 1 to 15 characters, "
-                              "no '/' or space, like \"lo\" or \"eth0\"",
-                              what, shown(s.interface)));
-    }
-    const int index = static_cast<int>(out.size());
-    if (!h->get("participant") && index > kMaxParticipant) {
-      throw Error(s.where, fmt::format("{}: its place in the file, {}, is past the most participant index, {}; give it a "
-                                       "'participant' from 0 to {}",
-                                       what, index, kMaxParticipant, kMaxParticipant));
-    }
-    s.participant = whole(*h, "participant", index, 0, kMaxParticipant, file, what);
+    const std::string what = fmt::format("kind '{}'", shown(s.name));
+    // From a thousandth of a T800 to a thousand times a workstation.
+    s.mips = num(*k, "mips", 10, 0.01, 1e6, file, what);
+    s.mflops = num(*k, "mflops", 1.5, 0.0015, 1e6, file, what);
+    s.links = whole(*k, "links", 4, 1, kMostLinks, file, what);
     out.push_back(s);
   }
   return out;
+}
+
+// A link's [jitter] table, or its jitter_us (uniform); not both.
+void jitter(const toml::table& l, csp::LinkParams& p, const std::string& file, const std::string& what) {
+  const toml::node* n = l.get("jitter");
+  if (!n) {
+    p.jitter_ns = static_cast<csp::Time>(num(l, "jitter_us", 0, 0, 1e9, file, what) * 1e3);
+    return;
+  }
+  if (l.get("jitter_us")) {
+    throw Error(where(file, l.get("jitter_us")->source()),
+                fmt::format("{}: give 'jitter_us' or 'jitter', not both; jitter_us = X is jitter = {{ dist = \"uniform\", max_us = X }}", what));
+  }
+  const toml::table* j = n->as_table();
+  if (!j) throw Error(where(file, n->source()), fmt::format("{}: 'jitter' must be a table, like {{ dist = \"normal\", mean_us = 50, sigma_us = 20 }}", what));
+  const std::string dist = text(*j, "dist", file, what + " jitter");
+  const std::string jw = what + " jitter";
+  auto us = [&](const char* key) { return num(*j, key, 0, 0, 1e9, file, jw) * 1e3; };
+  if (dist == "uniform") {
+    check_keys(*j, {"dist", "max_us"}, file, what + " jitter (uniform)");
+    p.jitter_ns = static_cast<csp::Time>(us("max_us"));
+  } else if (dist == "normal") {
+    check_keys(*j, {"dist", "mean_us", "sigma_us"}, file, what + " jitter (normal)");
+    p.jitter.dist = csp::Jitter::Dist::normal;
+    p.jitter.mean_ns = us("mean_us");
+    p.jitter.sigma_ns = us("sigma_us");
+  } else if (dist == "exponential") {
+    check_keys(*j, {"dist", "mean_us"}, file, what + " jitter (exponential)");
+    p.jitter.dist = csp::Jitter::Dist::exponential;
+    p.jitter.mean_ns = us("mean_us");
+  } else if (dist == "lognormal") {
+    check_keys(*j, {"dist", "median_us", "sigma"}, file, what + " jitter (lognormal)");
+    p.jitter.dist = csp::Jitter::Dist::lognormal;
+    p.jitter.median_ns = us("median_us");
+    p.jitter.sigma = num(*j, "sigma", 0, 0, 5, file, jw);
+  } else {
+    throw Error(where(file, j->get("dist")->source()),
+                fmt::format("{}: jitter dist \"{}\" is not known; valid: exponential, lognormal, normal, uniform", what, shown(dist)));
+  }
 }
 
 // "proc:port" for a link end, or "proc.port" for a channel end.
@@ -268,6 +148,19 @@ csp::ProcessorKind kind_of(const std::string& k) {
   return k == "host" ? csp::ProcessorKind::host() : csp::ProcessorKind::t800();
 }
 
+csp::ProcessorKind kind_of(const Topology& t, const std::string& k) {
+  for (const KindSpec& d : t.kinds) {
+    if (d.name != k) continue;
+    csp::ProcessorKind c = csp::ProcessorKind::t800();  // a T800's ticks
+    c.name = d.name;
+    c.mips = d.mips;
+    c.mflops = d.mflops;
+    c.max_links = d.links;
+    return c;
+  }
+  return kind_of(k);
+}
+
 std::string join(const std::vector<std::string>& v) {
   constexpr std::size_t kMost = 20;  // a network of thousands still gives one readable line
   std::string s;
@@ -309,13 +202,13 @@ Topology parse(const std::string& source, const std::string& file, const Registr
   Topology t;
   t.file = file;
   for (const auto& [key, node] : root) {
-    static const std::set<std::string> known = {"network", "processor", "link", "process", "channel", "scenario", "host"};
+    static const std::set<std::string> known = {"network", "kind", "processor", "link", "process", "channel", "scenario", "host"};
     if (key.str() == "hosts") {
       throw Error(where(file, key.source()), "a [hosts] table is no longer read; give each host a [[host]] table with its name "
                                              "(and address, interface, participant)");
     }
     if (!known.count(std::string(key.str()))) {
-      throw Error(where(file, key.source()), fmt::format("unknown section '{}'; valid: channel, host, link, network, process, processor, scenario", shown(key.str())));
+      throw Error(where(file, key.source()), fmt::format("unknown section '{}'; valid: channel, host, kind, link, network, process, processor, scenario", shown(key.str())));
     }
   }
   for (const char* key : {"network", "scenario"}) {
@@ -350,14 +243,18 @@ Topology parse(const std::string& source, const std::string& file, const Registr
   for (const HostSpec& h : t.hosts) host_names.push_back(h.name);
   const std::vector<std::string> one_host = {kLocalHost};
 
-  // Processors.
+  // Processor kinds, then processors.
+  t.kinds = kinds(root, file);
+  std::vector<std::string> kind_names = kBuiltinKinds;
+  for (const KindSpec& k : t.kinds) kind_names.push_back(k.name);
+  std::sort(kind_names.begin(), kind_names.end());
   std::map<std::string, const ProcessorSpec*> procs;
   for (const toml::table* p : tables(root, "processor", file, {"id", "kind", "host"})) {
     ProcessorSpec s{name(*p, "id", file, "processor"), text(*p, "kind", file, "processor", "t800"),
                     text(*p, "host", file, "processor", kLocalHost.c_str()), where(file, p->source())};
-    if (!kKinds.count(s.kind)) {
+    if (std::find(kind_names.begin(), kind_names.end(), s.kind) == kind_names.end()) {
       throw Error(where(file, p->get("kind")->source()),
-                  fmt::format("processor '{}': kind \"{}\" is not known; valid: host, t800", shown(s.id), shown(s.kind)));
+                  fmt::format("processor '{}': kind \"{}\" is not known; valid: {}", shown(s.id), shown(s.kind), join(kind_names)));
     }
     // With hosts, each processor names its own: a default would hide a forgotten one.
     if (!t.hosts.empty() && !p->get("host")) {
@@ -392,7 +289,7 @@ Topology parse(const std::string& source, const std::string& file, const Registr
   // Links.
   std::map<std::pair<std::string, int>, const toml::table*> used;
   std::map<std::string, std::vector<std::string>> neighbours;
-  for (const toml::table* l : tables(root, "link", file, {"a", "b", "bitrate_mbps", "latency_us", "jitter_us", "overhead_us"})) {
+  for (const toml::table* l : tables(root, "link", file, {"a", "b", "bitrate_mbps", "latency_us", "jitter_us", "jitter", "overhead_us", "mode", "window"})) {
     const Where w = where(file, l->source());
     LinkSpec s;
     s.where = w;
@@ -404,7 +301,7 @@ Topology parse(const std::string& source, const std::string& file, const Registr
       const Where ew = where(file, l->get(keys[i])->source());
       auto [id, port] = split(end, ':', ew, "link end", "00:2");
       const ProcessorSpec& p = processor(id, ew, "link to");
-      const int max = kind_of(p.kind).max_links;
+      const int max = kind_of(t, p.kind).max_links;
       const std::optional<long> n = digits(port, 3);
       if (!n || *n >= max) {
         throw Error(ew, fmt::format("link {}: processor '{}' ({}) has {} links, numbered 0 to {}; found link \"{}\"", shown(end),
@@ -420,8 +317,18 @@ Topology parse(const std::string& source, const std::string& file, const Registr
     // Up to 1 Tbit/s, and times up to 1000 s: in nanoseconds they fit csp::Time.
     s.params.bitrate_bps = num(*l, "bitrate_mbps", 20, 1e-6, 1e6, file, what) * 1e6;
     s.params.latency_ns = static_cast<csp::Time>(num(*l, "latency_us", 0, 0, 1e9, file, what) * 1e3);
-    s.params.jitter_ns = static_cast<csp::Time>(num(*l, "jitter_us", 0, 0, 1e9, file, what) * 1e3);
+    jitter(*l, s.params, file, what);
     s.params.overhead_ns = static_cast<csp::Time>(num(*l, "overhead_us", 0, 0, 1e9, file, what) * 1e3);
+    const std::string mode = text(*l, "mode", file, what, "synchronous");
+    if (mode != "synchronous" && mode != "pipelined") {
+      throw Error(where(file, l->get("mode")->source()),
+                  fmt::format("{}: mode \"{}\" is not known; valid: pipelined, synchronous", what, shown(mode)));
+    }
+    s.params.mode = mode == "pipelined" ? csp::LinkMode::pipelined : csp::LinkMode::synchronous;
+    if (l->get("window") && s.params.mode != csp::LinkMode::pipelined) {
+      throw Error(where(file, l->get("window")->source()), fmt::format("{}: 'window' applies to mode = \"pipelined\" only", what));
+    }
+    s.params.window = whole(*l, "window", s.params.window, 1, csp::kMostWindow, file, what);
     if (s.a == s.b) throw Error(w, fmt::format("{}: a link needs two different processors", what));
     neighbours[s.a].push_back(s.b);
     neighbours[s.b].push_back(s.a);
@@ -465,7 +372,7 @@ Topology parse(const std::string& source, const std::string& file, const Registr
 
   // Channels, each with its route.
   std::map<std::pair<std::string, std::string>, Where> wired;
-  for (const toml::table* c : tables(root, "channel", file, {"from", "to", "buffer", "via"})) {
+  for (const toml::table* c : tables(root, "channel", file, {"from", "to", "buffer", "via", "loss"})) {
     ChannelSpec s;
     s.where = where(file, c->source());
     const PortDecl* ends[2] = {nullptr, nullptr};
@@ -523,6 +430,15 @@ Topology parse(const std::string& source, const std::string& file, const Registr
       throw Error(where(file, c->get("via")->source()), fmt::format("channel via \"{}\" is not known; valid: link, bus", shown(via)));
     }
     s.bus = via == "bus";
+    if (const toml::node* loss = c->get("loss")) {
+      // Only a reader that takes the newest value can live without some of them.
+      if (s.buffer != ChannelSpec::Buffer::overwrite && s.buffer != ChannelSpec::Buffer::latest) {
+        throw Error(where(file, loss->source()),
+                    fmt::format("channel {}: a synchronous channel cannot lose a value; 'loss' needs buffer = \"latest\" or \"overwrite\"",
+                                label));
+      }
+      s.loss = num(*c, "loss", 0, 0, 1, file, fmt::format("channel {}", label));
+    }
     // The route: processors on different ends need a link, or a path when routing allows.
     const std::string& a = by_name.at(s.from_process)->processor;
     const std::string& b = by_name.at(s.to_process)->processor;
@@ -560,36 +476,6 @@ Topology parse(const std::string& source, const std::string& file, const Registr
     }
   }
   return t;
-}
-
-void set_addresses(Topology& t, const std::vector<std::string>& assignments) {
-  std::vector<HostSpec> hosts = t.hosts;  // the topology changes only if every assignment is good
-  std::set<std::string> given;
-  for (const std::string& a : assignments) {
-    const std::string option = fmt::format("--address \"{}\"", shown(a));
-    const auto eq = a.find('=');
-    if (eq == std::string::npos || eq == 0 || eq + 1 == a.size()) {
-      throw Error(fmt::format("{}: expected HOST=ADDRESS, like vision=192.0.2.7", option));
-    }
-    const std::string host = a.substr(0, eq);
-    const std::string address = a.substr(eq + 1);
-    const auto h = std::find_if(hosts.begin(), hosts.end(), [&](const HostSpec& s) { return s.name == host; });
-    if (h == hosts.end()) {
-      std::vector<std::string> known;
-      for (const HostSpec& s : hosts) known.push_back(s.name);
-      throw Error(fmt::format("{}: unknown host '{}'; known: {}", option, shown(host), join(known)));
-    }
-    if (!given.insert(host).second) throw Error(fmt::format("{}: host '{}' is given an address twice", option, host));
-    if (!ipv4(address)) {
-      throw Error(fmt::format("{}: \"{}\" is not an IPv4 address; valid: a dotted quad like 192.0.2.7", option, shown(address)));
-    }
-    h->address = address;
-  }
-  std::swap(hosts, t.hosts);
-  if (const auto clash = port_clash(t)) {
-    std::swap(hosts, t.hosts);
-    throw Error("--address: " + *clash);
-  }
 }
 
 }  // namespace topology

@@ -5,73 +5,10 @@
 
 #include <string>
 
+#include "fixture.hpp"
+
+using namespace topology_test;
 using topology::Context;
-
-namespace {
-
-csp::Process source(csp::Out<int> out, int n) {
-  for (int i = 0; i < n; ++i) co_await out.write(i);
-  out.poison();
-}
-csp::Process relay(csp::In<int> in, csp::Out<int> out) {
-  for (;;) co_await out.write(co_await in.read() + 100);
-}
-csp::Process sink(csp::In<int> in, std::vector<int>* got) {
-  for (;;) got->push_back(co_await in.read());
-}
-
-struct Fixture {
-  topology::Registry r;
-  std::vector<int> got;
-  Fixture() {
-    const auto* i = &r.message<int>("int");
-    const auto* s = &r.message<std::string>("string");
-    r.add({"source", "", {{"out", false, i}}, [](Context& c) { return source(c.out<int>("out"), static_cast<int>(c.integer("n", 3))); },
-           {topology::ParamDecl::integer("n", 0, 100)}});
-    r.add({"relay", "", {{"in", true, i}, {"out", false, i}}, [](Context& c) { return relay(c.in<int>("in"), c.out<int>("out")); }});
-    r.add({"sink", "", {{"in", true, i}}, [this](Context& c) { return sink(c.in<int>("in"), &got); }});
-    r.add({"text_sink", "", {{"in", true, s}}, [](Context&) -> csp::Process { co_return; }});
-  }
-  std::string error(const std::string& text) {
-    try {
-      topology::parse(text, "net.toml", r);
-    } catch (const topology::Error& e) {
-      return e.what();
-    }
-    return "no error";
-  }
-};
-
-// A valid three-processor chain: a -> b -> c, a and c not linked.
-const std::string kHead = R"(
-[network]
-name = "chain"
-routing = "store-and-forward"
-[[processor]]
-id = "a"
-[[processor]]
-id = "b"
-[[processor]]
-id = "c"
-[[link]]
-a = "a:0"
-b = "b:0"
-[[link]]
-a = "b:1"
-b = "c:0"
-)";
-const std::string kProcesses = R"(
-[[process]]
-name = "src"
-type = "source"
-processor = "a"
-[[process]]
-name = "dst"
-type = "sink"
-processor = "c"
-)";
-
-}  // namespace
 
 TEST_CASE("a valid topology loads, routes through the processor between, and runs") {
   Fixture f;
@@ -151,20 +88,11 @@ TEST_CASE("a syntax error names its place") {
   CHECK(f.error("[network]\nname = \"x\nrouting = 3\n").rfind("net.toml:2:", 0) == 0);
   CHECK(f.error("[[processor]]\nid = 7\n") == "net.toml:2:6: processor: 'id' must be a string");
   CHECK(f.error("[netwerk]\n") ==
-        "net.toml:1:2: unknown section 'netwerk'; valid: channel, host, link, network, process, processor, scenario");
+        "net.toml:1:2: unknown section 'netwerk'; valid: channel, host, kind, link, network, process, processor, scenario");
 }
 
 // ---- everything is checked at load, each error in one line ------------------------------
 
-namespace {
-const std::string kChannel = "[[channel]]\nfrom = \"src.out\"\nto = \"dst.in\"\n";
-// kHead + kProcesses + kChannel with `from` replaced by `to` once.
-std::string with(std::string text, const std::string& from, const std::string& to) {
-  const auto i = text.find(from);
-  REQUIRE(i != std::string::npos);
-  return text.replace(i, from.size(), to);
-}
-}  // namespace
 
 TEST_CASE("a bad process parameter is named with its range when the file is loaded") {
   Fixture f;
@@ -199,13 +127,13 @@ TEST_CASE("an unknown key is an error, with the known ones") {
   Fixture f;
   const std::string text = kHead + kProcesses + kChannel;
   CHECK(f.error(with(text, "b = \"b:0\"", "b = \"b:0\"\nlatency = 500")) ==
-        "net.toml:14:1: unknown key 'latency' in [[link]]; known: a, b, bitrate_mbps, jitter_us, latency_us, overhead_us");
+        "net.toml:14:1: unknown key 'latency' in [[link]]; known: a, b, bitrate_mbps, jitter, jitter_us, latency_us, mode, overhead_us, window");
   CHECK(f.error(with(text, "id = \"a\"", "id = \"a\"\nkind_ = \"t800\"")) ==
         "net.toml:7:1: unknown key 'kind_' in [[processor]]; known: host, id, kind");
   CHECK(f.error(with(text, "name = \"src\"", "name = \"src\"\nprio = \"high\"")) ==
         "net.toml:20:1: unknown key 'prio' in [[process]]; known: name, params, priority, processor, type");
   CHECK(f.error(with(text, "to = \"dst.in\"", "to = \"dst.in\"\nbufer = \"fifo:2\"")) ==
-        "net.toml:29:1: unknown key 'bufer' in [[channel]]; known: buffer, from, to, via");
+        "net.toml:29:1: unknown key 'bufer' in [[channel]]; known: buffer, from, loss, to, via");
   CHECK(f.error(with(text, "name = \"chain\"", "name = \"chain\"\nrouting_ = \"strict\"")) ==
         "net.toml:4:1: unknown key 'routing_' in [network]; known: domain, lease_ms, name, routing");
 }
