@@ -151,9 +151,15 @@ void Distribution::on_stop(std::function<void(const std::string&)> fn) { dds_->o
 void Distribution::on_lost(std::function<void(const std::string&)> fn) { dds_->on_lost = std::move(fn); }
 void Distribution::send_stop() { dds_->host->send_stop(); }
 
+void Distribution::finish() {
+  if (!dds_ || !dds_->host || said_bye_) return;
+  said_bye_ = true;
+  dds_->host->send_bye();
+}
+
 void Distribution::leave() {
   if (!dds_ || !dds_->host) return;
-  dds_->host->send_bye();
+  finish();
   dds_->host.reset();
 }
 
@@ -208,6 +214,7 @@ void Distribution::start(csp::KernelThreads&) {}
 void Distribution::on_stop(std::function<void(const std::string&)>) {}
 void Distribution::on_lost(std::function<void(const std::string&)>) {}
 void Distribution::send_stop() {}
+void Distribution::finish() {}
 void Distribution::leave() {}
 std::vector<std::string> Distribution::lost() const { return {}; }
 nlohmann::ordered_json Distribution::report() const { return nlohmann::ordered_json::object(); }

@@ -59,7 +59,10 @@ class Distribution {
   void on_lost(std::function<void(const std::string&)> fn);
   /// Asks every other host to stop.
   void send_stop();
-  /// Says goodbye and leaves the domain; after the kernels have stopped.
+  /// Says goodbye (the other hosts then take this one's going for no loss, and this one
+  /// theirs); as soon as the kernels have stopped, before the records are written.
+  void finish();
+  /// Says goodbye if not yet, and leaves the domain.
   void leave();
 
   /// Hosts lost so far.
@@ -78,6 +81,7 @@ class Distribution {
   double wait_s_;
   topology::HostShare share_;
   std::int64_t epoch_unix_ns_ = 0;
+  bool said_bye_ = false;
 };
 
 struct LaunchOptions {

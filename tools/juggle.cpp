@@ -198,6 +198,7 @@ int run(const RunOptions& o) {
       }
     }
     threads->join();
+    if (dist) dist->finish();  // before the records: writing them may keep this host busy past its lease
     t_end = std::max(0.0, std::min(o.duration_s, now_s()));
   } else {
     const double chunk_s = std::min(1.0, o.duration_s);

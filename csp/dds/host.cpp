@@ -131,6 +131,7 @@ struct Host::Impl {
   std::optional<std::int64_t> epoch_sys;           // the leader's clock
   std::vector<std::int64_t> offsets, uncertainties;  // every host's: leader minus it
   std::vector<std::string> lost_order;
+  bool leaving = false;  // send_bye() has been called
   struct Received {
     std::vector<float> transport_us;  // each DATA frame's, at most a million
     double modelled_ns = 0;           // summed
@@ -288,7 +289,7 @@ void Host::Impl::liveliness(std::size_t peer, const dds_liveliness_changed_statu
     Peer& p = peers[peer];
     if (st.alive_count > 0) {
       p.alive_seen = true;
-    } else if (p.alive_seen && !p.bye && !p.lost) {
+    } else if (p.alive_seen && !p.bye && !p.lost && !leaving) {
       p.lost = lost_now = true;
       lost_order.push_back(config.hosts[peer]);
     }
@@ -518,6 +519,12 @@ void Host::send_stop() {
 }
 
 void Host::send_bye() {
+  {
+    // From now on a peer that goes is no loss: this host's run is over too (the hosts
+    // end together, and one busy writing its records may miss a lease).
+    const std::lock_guard lock(impl_->mutex);
+    impl_->leaving = true;
+  }
   for (std::size_t p = 0; p < config_.hosts.size(); ++p) {
     if (p != config_.self) impl_->write_host(p, Kind::bye, 0);
   }

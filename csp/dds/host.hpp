@@ -92,7 +92,8 @@ class Host {
 
   /// Asks every peer to stop (this host was asked to: a signal).
   void send_stop();
-  /// Tells every peer that this host leaves on purpose (its run is over).
+  /// Tells every peer that this host leaves on purpose (its run is over); a peer lost
+  /// after this is not reported.
   void send_bye();
 
   /// Called from Cyclone's threads: a peer asked to stop; a peer was lost (its lease
