@@ -291,14 +291,10 @@ void ChannelCore::pipe_taken() {
 void ChannelCore::acknowledge() {
   if (pipe_) return pipe_taken();
   arrived_ = false;
-  if (remote_) {
-    const Time now = reader_kernel_->now();
-    remote_->acknowledge((link_ ? link_->acknowledge(dir_, now) : now) - now, remote_seq_++);
-    return;
-  }
-  if (crosses_kernels()) {
+  if (crosses_kernels()) {  // (between hosts too)
     const Time now = reader_kernel_->now();
     const Time at = link_ ? link_->acknowledge(dir_, now) : now;
+    if (remote_) return remote_->acknowledge(at - now, remote_seq_++);
     writer_kernel_->post([this, at] { writer_kernel_->schedule(&ack_, at); });
     return;
   }

@@ -164,15 +164,11 @@ void Distribution::leave() {
 }
 
 std::vector<std::string> Distribution::lost() const {
-  if (!dds_ || !dds_->host) {
-    std::vector<std::string> v;
-    if (dds_) {
-      const std::lock_guard lock(dds_->mutex);
-      for (const auto& [h, t] : dds_->lost_noticed) v.push_back(h);
-    }
-    return v;
-  }
-  return dds_->host->lost();
+  std::vector<std::string> v;
+  if (!dds_) return v;
+  const std::lock_guard lock(dds_->mutex);
+  for (const auto& [h, t] : dds_->lost_noticed) v.push_back(h);
+  return v;
 }
 
 nlohmann::ordered_json Distribution::report() const {

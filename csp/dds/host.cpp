@@ -130,7 +130,6 @@ struct Host::Impl {
   std::vector<std::array<std::int64_t, 3>> pongs;  // t1, t2, t3 of this host's pings
   std::optional<std::int64_t> epoch_sys;           // the leader's clock
   std::vector<std::int64_t> offsets, uncertainties;  // every host's: leader minus it
-  std::vector<std::string> lost_order;
   bool leaving = false;  // send_bye() has been called
   struct Received {
     std::vector<float> transport_us;  // each DATA frame's, at most a million
@@ -160,6 +159,14 @@ struct Host::Impl {
     write(peer, kind, 0, ++host_seq, modelled, aux, payload);
   }
 
+  // The leader's START to `peer`: the epoch, then every host's offset and uncertainty.
+  // Under the lock (the epoch and the offsets are set).
+  void write_start(std::size_t peer) {
+    std::vector<std::int64_t> all = offsets;
+    all.insert(all.end(), uncertainties.begin(), uncertainties.end());
+    write_host(peer, Kind::start, *epoch_sys, 0,
+               {reinterpret_cast<const std::uint8_t*>(all.data()), all.size() * sizeof(std::int64_t)});
+  }
   void receive(std::size_t peer, const patchpanel_Frame& f);
   void liveliness(std::size_t peer, const dds_liveliness_changed_status_t& st);
   std::function<void(const std::string&)>* on_stop = nullptr;
@@ -253,15 +260,7 @@ void Host::Impl::receive(std::size_t peer, const patchpanel_Frame& f) {
       p.ready = true;
       p.offset_ns = f.aux;
       p.uncertainty_ns = f.modelled_ns;
-      if (epoch_sys) {  // it did not hear the start: again
-        const std::vector<std::int64_t> all = [&] {
-          std::vector<std::int64_t> v = offsets;
-          v.insert(v.end(), uncertainties.begin(), uncertainties.end());
-          return v;
-        }();
-        write_host(peer, Kind::start, *epoch_sys, 0,
-                   {reinterpret_cast<const std::uint8_t*>(all.data()), all.size() * sizeof(std::int64_t)});
-      }
+      if (epoch_sys) write_start(peer);  // it did not hear the start: again
       break;
     case Kind::start:
       if (!epoch_sys && payload.size() == 2 * config.hosts.size() * sizeof(std::int64_t)) {
@@ -291,7 +290,6 @@ void Host::Impl::liveliness(std::size_t peer, const dds_liveliness_changed_statu
       p.alive_seen = true;
     } else if (p.alive_seen && !p.bye && !p.lost && !leaving) {
       p.lost = lost_now = true;
-      lost_order.push_back(config.hosts[peer]);
     }
   }
   cv.notify_all();
@@ -498,13 +496,7 @@ std::chrono::steady_clock::time_point Host::start(std::chrono::milliseconds wait
       m.uncertainties[p] = m.peers[p].uncertainty_ns;
     }
     m.epoch_sys = system_ns() + std::chrono::duration_cast<std::chrono::nanoseconds>(lead).count();
-    std::vector<std::int64_t> all = m.offsets;
-    all.insert(all.end(), m.uncertainties.begin(), m.uncertainties.end());
-    lock.unlock();
-    for (std::size_t p = 1; p < n; ++p) {
-      m.write_host(p, Kind::start, *m.epoch_sys, 0,
-                   {reinterpret_cast<const std::uint8_t*>(all.data()), all.size() * sizeof(std::int64_t)});
-    }
+    for (std::size_t p = 1; p < n; ++p) m.write_start(p);
   }
   // The epoch on this host's clocks: the leader's time minus this host's offset.
   const std::lock_guard lock(m.mutex);
@@ -535,10 +527,6 @@ void Host::send_bye() {
   }
 }
 
-std::vector<std::string> Host::lost() const {
-  const std::lock_guard lock(impl_->mutex);
-  return impl_->lost_order;
-}
 
 std::vector<PeerClock> Host::clocks() const {
   const std::lock_guard lock(impl_->mutex);

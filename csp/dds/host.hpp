@@ -101,8 +101,6 @@ class Host {
   std::function<void(const std::string& peer)> on_stop, on_lost;
 
   const HostConfig& config() const { return config_; }
-  /// Peers lost so far (lease expired without a BYE), in the order noticed.
-  std::vector<std::string> lost() const;
   /// Every peer's clock against this one, from start().
   std::vector<PeerClock> clocks() const;
   /// Every crossing this host reads, its transport latency so far.
