@@ -42,7 +42,7 @@ add_executable(sim_tests
 target_link_libraries(sim_tests PRIVATE sim doctest::doctest)
 doctest_discover_tests(sim_tests TEST_PREFIX "sim/")
 
-add_executable(topology_tests main.cpp topology/topology_test.cpp topology/link_model_test.cpp topology/text_test.cpp)
+add_executable(topology_tests main.cpp topology/topology_test.cpp topology/link_model_test.cpp topology/settings_test.cpp topology/text_test.cpp)
 target_link_libraries(topology_tests PRIVATE topology doctest::doctest)
 doctest_discover_tests(topology_tests TEST_PREFIX "topology/")
 

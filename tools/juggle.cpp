@@ -78,7 +78,9 @@ int run(const RunOptions& o) {
   }
   topology::Registry registry;
   nodes::register_juggler(registry);
-  topology::Topology topo = topology::load(o.topology, registry);  // everything checked, scenario included
+  std::vector<topology::Setting> settings;
+  for (const std::string& s : o.settings) settings.push_back(topology::setting(s));
+  topology::Topology topo = topology::load(o.topology, registry, settings);  // everything checked, scenario included
   if (o.predictor_off) {
     for (auto& p : topo.processes) {
       if (p.type == "observer") p.params.insert_or_assign("predictor", false);

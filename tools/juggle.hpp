@@ -21,6 +21,7 @@ void check_writable(const std::string& path, const std::string& option);
 
 struct RunOptions {
   std::string topology;
+  std::vector<std::string> settings;  // --set PATH=VALUE, applied in order (topology::Setting)
   std::string clock = "virtual";
   double duration_s = 60;
   std::uint64_t seed = 1;

@@ -30,6 +30,10 @@ int main(int argc, char** argv) {
   tools::RunOptions ro;
   auto* run = app.add_subcommand("run", "run a topology (the juggler) and report what it did");
   run->add_option("topology", ro.topology, "topology file, e.g. topology/yale_juggler.toml")->required()->check(CLI::ExistingFile);
+  run->add_option("--set", ro.settings,
+                  "change a value of the file before it is checked: PATH=VALUE, e.g. link[00:0-20:0].latency_us=500, "
+                  "process[mirror].kappa0=0.2, processor[00].mips=5, scenario.pixel_noise=12; repeatable "
+                  "(docs/latency.md)");
   run->add_option("--clock", ro.clock, "virtual (as fast as it goes) or realtime (the wall clock); for several hosts see `patchpanel node` and `launch`")
       ->capture_default_str()
       ->check(CLI::IsMember({"virtual", "realtime"}));

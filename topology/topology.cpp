@@ -175,7 +175,7 @@ std::string Registry::names() const {
   return join(v);
 }
 
-Topology load(const std::string& path, const Registry& registry) {
+Topology load(const std::string& path, const Registry& registry, const std::vector<Setting>& settings) {
   std::ifstream f(path, std::ios::binary);
   if (!f) throw Error({path, 1, 1}, fmt::format("cannot open the topology file: {}", std::strerror(errno)));
   // Read at most one byte over the limit: /dev/zero or a runaway file costs no more.
@@ -188,10 +188,11 @@ Topology load(const std::string& path, const Registry& registry) {
     throw Error({path, 1, 1}, fmt::format("the file is over {} MiB, the most a topology file may hold", kMaxFileBytes >> 20));
   }
   if (f.bad()) throw Error({path, 1, 1}, "cannot read the topology file");
-  return parse(source, path, registry);
+  return parse(source, path, registry, settings);
 }
 
-Topology parse(const std::string& source, const std::string& file, const Registry& registry) {
+Topology parse(const std::string& source, const std::string& file, const Registry& registry,
+               const std::vector<Setting>& settings) {
   if (const auto bad = text_problem(source)) throw Error({file, bad->line, bad->col}, bad->what);
   toml::table root;
   try {
@@ -199,6 +200,7 @@ Topology parse(const std::string& source, const std::string& file, const Registr
   } catch (const toml::parse_error& e) {
     throw Error(where(file, e.source()), fmt::format("syntax error: {}", shown(e.description())));
   }
+  for (const Setting& s : settings) apply(root, s);
   Topology t;
   t.file = file;
   for (const auto& [key, node] : root) {

@@ -36,7 +36,8 @@ namespace topology {
 struct Where {
   std::string file;
   int line = 0, col = 0;
-  std::string str() const { return file + ":" + std::to_string(line) + ":" + std::to_string(col); }
+  /// "file:line:col"; a value set from the command line (line 0) is its setting alone.
+  std::string str() const { return line == 0 ? file : file + ":" + std::to_string(line) + ":" + std::to_string(col); }
 };
 
 /// Bad input in a topology file: the message starts with file:line:col, and is one line
@@ -200,10 +201,28 @@ struct Topology {
   Where scenario_where;
 };
 
-/// Reads (up to kMaxFileBytes), parses and validates `path`; throws topology::Error.
-Topology load(const std::string& path, const Registry& registry);
+/// A value of the file changed from the command line (`--set PATH=VALUE`) before the
+/// file is validated (topology/settings.cpp). PATH is link[A-B].KEY (a link by its label,
+/// either way round), processor[ID].KEY (mips, mflops or links: a kind of its own),
+/// kind[NAME].KEY, process[NAME].KEY (its own keys, or else a parameter), channel[FROM->TO].KEY,
+/// scenario.KEY or network.KEY; a dotted KEY goes into tables (link[...].jitter.dist).
+/// VALUE is read as TOML (a number, true, [0.5, 0, 0.7]) or else as a string.
+struct Setting {
+  std::string path, value;
+  std::string text() const { return path + "=" + value; }
+};
+/// "PATH=VALUE" as a Setting; throws Error if it is not one.
+Setting setting(const std::string& assignment);
+/// Makes a setting in a parsed file; throws Error (naming the setting, and listing what
+/// exists) if its path names nothing. The value is checked with the rest of the file.
+void apply(toml::table& root, const Setting& s);
+
+/// Reads (up to kMaxFileBytes), parses, applies `settings` in order and validates `path`;
+/// throws topology::Error.
+Topology load(const std::string& path, const Registry& registry, const std::vector<Setting>& settings = {});
 /// The same from text (for tests); `name` stands for the file in messages.
-Topology parse(const std::string& text, const std::string& name, const Registry& registry);
+Topology parse(const std::string& text, const std::string& name, const Registry& registry,
+               const std::vector<Setting>& settings = {});
 
 /// Sets hosts' addresses from the command line's `--address HOST=ADDRESS` (each given at
 /// most once), then checks again that no two hosts share an address and participant

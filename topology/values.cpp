@@ -9,6 +9,8 @@
 namespace topology {
 
 Where where(const std::string& file, const toml::source_region& s) {
+  // A value set from the command line carries its setting as its place (settings.cpp).
+  if (s.path && s.path->starts_with("--set ")) return {*s.path, 0, 0};
   return {file, static_cast<int>(s.begin.line), static_cast<int>(s.begin.column)};
 }
 
