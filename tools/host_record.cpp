@@ -182,6 +182,9 @@ ordered_json to_json(const HostRecord& h) {
   auto& entries = load.get_ref<ordered_json::object_t&>();
   for (const auto& [id, x] : h.processor_load) entries.emplace_back(id, x);
   host["processor_load"] = std::move(load);
+  ordered_json links = ordered_json::object();
+  for (const auto& [label, x] : h.link_load) links.get_ref<ordered_json::object_t&>().emplace_back(label, ordered_json(x));
+  host["link_load"] = std::move(links);
   host["process_timing"] = h.process_timing;
   if (!h.host_name.empty()) {
     host["name"] = h.host_name;
@@ -258,6 +261,14 @@ HostRecord read_host_record(const std::string& path) {
   for (const auto& [id, x] : r.object(host, "host", "processor_load").items()) {
     if (!x.is_number()) r.fail("host.processor_load." + id, "expected a number");
     h.processor_load.emplace_back(id, x.get<double>());
+  }
+  if (host.contains("link_load")) {
+    for (const auto& [label, x] : r.object(host, "host", "link_load").items()) {
+      if (!x.is_array() || x.size() != 2 || !x[0].is_number() || !x[1].is_number()) {
+        r.fail("host.link_load." + label, "expected two numbers");
+      }
+      h.link_load.emplace_back(label, std::array<double, 2>{x[0].get<double>(), x[1].get<double>()});
+    }
   }
   // Kept as it is, in the file's order: the summary copies it.
   h.process_timing = r.object(host, "host", "process_timing");

@@ -41,6 +41,9 @@ struct HostRecord {
   };
   std::optional<Clock> clock_lateness;
   std::vector<std::pair<std::string, double>> processor_load;  // in the file's order
+  /// Each link's utilisation, by label: the fraction of the run each direction (a to b, b
+  /// to a) was occupied by messages and acknowledgements.
+  std::vector<std::pair<std::string, std::array<double, 2>>> link_load;
   nlohmann::ordered_json process_timing = nlohmann::ordered_json::object();  // per process
   nodes::Records records;
   // A distributed run: this host's name ("" for a run in one process) and what it

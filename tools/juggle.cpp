@@ -250,6 +250,16 @@ int run(const RunOptions& o) {
     h.processor_load.emplace_back(p.id, static_cast<double>(cpu.busy_ns(csp::Priority::high) + cpu.busy_ns(csp::Priority::low)) /
                                             static_cast<double>(std::max<csp::Time>(1, pk.now())));
   }
+  // Each link on this host (a link belongs to its first end's processor's kernel).
+  for (const auto& l : topo.links) {
+    if (dist && !dist->local(l.a)) continue;
+    const csp::Kernel& lk = *kernel_of.at(l.a);
+    const csp::Link* link = lk.processor(l.a).link(l.port_a);
+    if (!link) continue;
+    const double span = static_cast<double>(std::max<csp::Time>(1, lk.now()));
+    h.link_load.emplace_back(link->label(), std::array<double, 2>{static_cast<double>(link->busy_ns(0)) / span,
+                                                                  static_cast<double>(link->busy_ns(1)) / span});
+  }
   // Per process: timed wake-ups served more than 1 ms after their time.
   for (const auto& x : kernels) {
     for (const auto& pt : x->timing()) {

@@ -13,6 +13,7 @@
 #include "distributed.hpp"
 #include "juggle.hpp"
 #include "options.hpp"
+#include "sweep.hpp"
 #include "topology/topology.hpp"
 
 int main(int argc, char** argv) {
@@ -130,6 +131,42 @@ int main(int argc, char** argv) {
   launch->add_flag("--no-predictor", launch_no_predictor, "switch the predictor off");
   launch->add_flag("--quiet", launch_quiet, "no progress line");
 
+  // `sweep`: many runs over a grid of settings; `sweep merge`: its shards joined.
+  tools::SweepOptions so;
+  bool sweep_quiet = false;
+  auto* sweep = app.add_subcommand("sweep", "run a topology over a grid of settings and seeds, each point × seed a `run`; "
+                                            "tables, plots and a report in --out (docs/latency.md)");
+  sweep->add_option("topology", so.topology, "topology file")->check(CLI::ExistingFile);
+  sweep->add_option("--set", so.sets,
+                    "an axis, PATH=VALUES: FROM:TO:STEP (inclusive; down if FROM > TO), a list 1,2,5 or one value (a constant); PATH as for "
+                    "`run --set` (link[00:0-20:0].latency_us, processor[00].mips, process[mirror].kappa0, scenario.KEY); "
+                    "repeatable: a grid");
+  sweep->add_flag("--zip", so.zip, "pair the axes value by value instead of making a grid (equal lengths)");
+  sweep->add_option("--predictor", so.predictor, "on, off, or on,off (an axis)")->capture_default_str();
+  sweep->add_option("--seeds", so.seeds, "runs per point, with seeds --seed, --seed + 1, ...")
+      ->check(tools::integer_in(1, 100000))
+      ->capture_default_str();
+  sweep->add_option("--seed", so.seed, "the first seed")->check(tools::integer_in(0, UINT64_MAX / 2))->capture_default_str();
+  sweep->add_option("--duration", so.duration_s, "seconds of simulated time per run")
+      ->check(tools::number_in(0.001, 1e7))
+      ->capture_default_str();
+  sweep->add_option("--jobs", so.jobs, "runs at a time, each a process of its own (one per core)")
+      ->check(tools::integer_in(1, 1024))
+      ->capture_default_str();
+  sweep->add_option("--shard", so.shard, "K/N: only every N-th run from the K-th (1 ≤ K ≤ N), to spread one sweep over "
+                                         "machines; join the parts with `sweep merge`");
+  sweep->add_option("--out", so.out, "directory of the results: runs.csv, points.csv, plots/, report.md");
+  sweep->add_flag("--resume", so.resume, "go on with the sweep in --out: skip the runs already in its runs.csv");
+  sweep->add_flag("--critical", so.critical,
+                  "bisect the FROM:TO:STEP axis for the smallest value at which under half the runs succeed (no drop), "
+                  "to its step, for every combination of the other axes");
+  sweep->add_flag("--quiet", sweep_quiet, "no progress line");
+  std::vector<std::string> merge_dirs;
+  std::string merge_out;
+  auto* sweep_merge = sweep->add_subcommand("merge", "join the --out directories of a sweep's shards into one sweep's results");
+  sweep_merge->add_option("dirs", merge_dirs, "the shards' --out directories")->required()->check(CLI::ExistingDirectory);
+  sweep_merge->add_option("--out", merge_out, "directory of the joined results")->required();
+
   std::string topo_path, dot_path;
   auto* topo = app.add_subcommand("topo", "validate a topology file and print its summary");
   topo->add_option("topology", topo_path, "topology file")->required()->check(CLI::ExistingFile);
@@ -172,6 +209,21 @@ int main(int argc, char** argv) {
         return tools::launch(lo);
       }
       if (*merge) return tools::merge(mo);
+      if (*sweep) {
+        std::string command = "patchpanel";
+        for (int i = 1; i < argc; ++i) {
+          const std::string a = argv[i];
+          const bool plain = a.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_./:=,@") ==
+                             std::string::npos;
+          command += plain && !a.empty() ? " " + a : " '" + a + "'";
+        }
+        if (*sweep_merge) return tools::sweep_merge(merge_dirs, merge_out, command);
+        if (so.topology.empty()) throw tools::UsageError("sweep: name the topology file (or `sweep merge DIR...`)");
+        if (so.out.empty()) throw tools::UsageError("sweep: --out DIR is required: where the results go");
+        so.progress = !sweep_quiet;
+        so.command = command;
+        return tools::sweep(so);
+      }
       if (*ct) {
         if (!trace.empty()) tools::check_writable(trace, "--trace");  // before the ring runs
         const auto r = demos::run_commstime(loops, par_delta ? demos::Delta::par : demos::Delta::seq, trace);

@@ -227,6 +227,13 @@ ordered_json Merge::summary() const {
     for (const auto& [id, x] : h.processor_load) load_entries.emplace_back(id, x);
   }
   j["processor_load"] = std::move(load);
+  ordered_json links = ordered_json::object();
+  for (const HostRecord& h : hosts_) {
+    for (const auto& [label, x] : h.link_load) {
+      if (!links.contains(label)) links.get_ref<ordered_json::object_t&>().emplace_back(label, ordered_json(x));
+    }
+  }
+  j["link_load"] = std::move(links);
   // Timing: the 1 kHz feedback loop's lateness after each period.
   std::sort(late.begin(), late.end());
   auto pct = [&](double p) { return late.empty() ? 0.0 : late[static_cast<std::size_t>(p * static_cast<double>(late.size() - 1))]; };

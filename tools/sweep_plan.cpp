@@ -1,0 +1,311 @@
+// tools/sweep_plan.cpp: a sweep's axes, points and runs, and runs.csv.
+#include "sweep_plan.hpp"
+
+#include <fmt/format.h>
+
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "juggle.hpp"
+#include "topology/topology.hpp"
+
+namespace tools::sweep_plan {
+
+namespace {
+
+// A number as the whole of `s`, or nothing.
+std::optional<double> number(const std::string& s) {
+  double v = 0;
+  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  if (ec != std::errc{} || end != s.data() + s.size() || !std::isfinite(v)) return std::nullopt;
+  return v;
+}
+
+// A value of a range as a setting writes it: an integer as one, else 12 significant
+// digits (0.1 × 3 is 0.3, not 0.30000000000000004).
+std::string shown_value(double v, bool integers) {
+  if (integers) return fmt::format("{}", static_cast<long long>(std::llround(v)));
+  std::string s = fmt::format("{:.12g}", v);
+  if (s.find_first_of(".e") == std::string::npos) s += ".0";  // TOML: a float stays a float
+  return s;
+}
+
+// Splits a list at the commas outside brackets, braces and quotes.
+std::vector<std::string> items(const std::string& s) {
+  std::vector<std::string> out(1);
+  int depth = 0;
+  bool quoted = false;
+  for (char c : s) {
+    if (c == '"') quoted = !quoted;
+    if (!quoted && (c == '[' || c == '{')) ++depth;
+    if (!quoted && (c == ']' || c == '}')) --depth;
+    if (c == ',' && depth == 0 && !quoted) {
+      out.emplace_back();
+    } else {
+      out.back() += c;
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+bool Axis::numeric() const {
+  for (const std::string& v : values) {
+    if (!number(v)) return false;
+  }
+  return !values.empty();
+}
+
+Axis axis(const std::string& assignment) {
+  const topology::Setting s = [&] {
+    try {
+      return topology::setting(assignment);
+    } catch (const topology::Error& e) {
+      throw UsageError(e.what());
+    }
+  }();
+  const std::string place = fmt::format("--set '{}'", topology::shown(assignment));
+  Axis a{s.path, {}, false};
+  const std::vector<std::string> list = items(s.value);
+  for (const std::string& v : list) {
+    if (v.empty()) throw UsageError(fmt::format("{}: an empty value in the list", place));
+  }
+  // a:b:step, inclusive of b when the steps land on it.
+  const auto colon = std::count(s.value.begin(), s.value.end(), ':');
+  std::vector<std::string> parts;
+  std::stringstream in(s.value);
+  for (std::string p; std::getline(in, p, ':');) parts.push_back(p);
+  if (list.size() == 1 && colon > 0 && number(parts.front())) {
+    const auto lo = parts.size() == 3 ? number(parts[0]) : std::nullopt;
+    const auto hi = parts.size() == 3 ? number(parts[1]) : std::nullopt;
+    const auto step = parts.size() == 3 ? number(parts[2]) : std::nullopt;
+    if (!lo || !hi || !step) throw UsageError(fmt::format("{}: a range is FROM:TO:STEP, three numbers (e.g. 0:40:2)", place));
+    if (*step <= 0) throw UsageError(fmt::format("{}: the step {} must be above 0", place, parts[2]));
+    // FROM above TO runs down (10:1:0.5 is 10, 9.5, ... 1): --critical walks it that way.
+    const double dir = *hi < *lo ? -1 : 1;
+    const double n = std::floor(std::abs(*hi - *lo) / *step * (1 + 1e-12) + 1e-9);
+    constexpr double kMostValues = 100000;
+    if (n + 1 > kMostValues) throw UsageError(fmt::format("{}: {} values; the most an axis may have is {}", place, n + 1, kMostValues));
+    const auto integral = [](double x) { return x == std::floor(x) && std::abs(x) < 1e15; };
+    const bool ints = integral(*lo) && integral(*step) && parts[0].find_first_of(".eE") == std::string::npos &&
+                      parts[2].find_first_of(".eE") == std::string::npos;
+    for (int i = 0; i <= static_cast<int>(n); ++i) a.values.push_back(shown_value(*lo + dir * i * *step, ints));
+    a.range = a.values.size() > 1;
+    return a;
+  }
+  a.values = list;
+  for (std::size_t i = 0; i < a.values.size(); ++i) {
+    for (std::size_t j = 0; j < i; ++j) {
+      if (a.values[i] == a.values[j]) throw UsageError(fmt::format("{}: the value {} is listed twice", place, a.values[i]));
+    }
+  }
+  return a;
+}
+
+std::size_t Plan::points() const {
+  if (axes.empty()) return 1;
+  if (zip) return axes.front().values.size();
+  std::size_t n = 1;
+  for (const Axis& a : axes) n *= a.values.size();
+  return n;
+}
+
+std::vector<std::size_t> Plan::indices(std::size_t point) const {
+  std::vector<std::size_t> out(axes.size());
+  for (std::size_t i = axes.size(); i-- > 0;) {
+    if (zip) {
+      out[i] = point;
+    } else {
+      out[i] = point % axes[i].values.size();
+      point /= axes[i].values.size();
+    }
+  }
+  return out;
+}
+
+std::size_t Plan::point_of(const std::vector<std::size_t>& idx) const {
+  if (zip) return idx.empty() ? 0 : idx.front();
+  std::size_t p = 0;
+  for (std::size_t i = 0; i < axes.size(); ++i) p = p * axes[i].values.size() + idx[i];
+  return p;
+}
+
+std::vector<std::string> Plan::settings(std::size_t point, bool* predictor_off) const {
+  std::vector<std::string> out;
+  *predictor_off = false;
+  auto add = [&](const Axis& a, const std::string& v) {
+    if (a.path == "predictor") {
+      *predictor_off = v == "off";
+    } else {
+      out.push_back(a.path + "=" + v);
+    }
+  };
+  for (const Axis& c : constants) add(c, c.values.front());
+  const std::vector<std::size_t> idx = indices(point);
+  for (std::size_t i = 0; i < axes.size(); ++i) add(axes[i], axes[i].values[idx[i]]);
+  return out;
+}
+
+nlohmann::ordered_json Plan::spec() const {
+  nlohmann::ordered_json j;
+  j["topology"] = topology;
+  auto list = [](const std::vector<Axis>& v) {
+    nlohmann::ordered_json a = nlohmann::ordered_json::array();
+    for (const Axis& x : v) a.push_back({{"path", x.path}, {"values", x.values}, {"range", x.range}});
+    return a;
+  };
+  j["axes"] = list(axes);
+  j["constants"] = list(constants);
+  j["zip"] = zip;
+  j["seeds"] = seeds;
+  j["seed"] = seed;
+  j["duration_s"] = duration_s;
+  return j;
+}
+
+std::vector<std::string> metric_columns(const Plan& p) {
+  std::vector<std::string> m = {"impacts",
+                                "drops",
+                                "longest_run_impacts",
+                                "apexes_counted",
+                                "apex_height_error_mean_m",
+                                "apex_height_error_rms_m",
+                                "apex_horizontal_error_rms_m",
+                                "estimates_per_s",
+                                "interlock_trips",
+                                "actuators_torque_off"};
+  for (const std::string& id : p.processors) m.push_back("load." + id);
+  for (const std::string& l : p.links) {
+    m.push_back("link." + l + ".ab");
+    m.push_back("link." + l + ".ba");
+  }
+  return m;
+}
+
+std::vector<std::string> Plan::header() const {
+  std::vector<std::string> h = {"run", "point"};
+  for (const Axis& a : axes) h.push_back(a.path);
+  h.push_back("seed");
+  h.push_back("status");
+  for (std::string& m : metric_columns(*this)) h.push_back(std::move(m));
+  return h;
+}
+
+std::string csv_line(const std::vector<std::string>& fields) {
+  std::string s;
+  for (std::size_t i = 0; i < fields.size(); ++i) {
+    if (i) s += ',';
+    const std::string& f = fields[i];
+    if (f.find_first_of(",\"\n") == std::string::npos) {
+      s += f;
+      continue;
+    }
+    s += '"';
+    for (char c : f) {
+      if (c == '"') s += '"';
+      s += c == '\n' ? ' ' : c;
+    }
+    s += '"';
+  }
+  return s + "\n";
+}
+
+namespace {
+
+// One CSV line's fields; false if a quote is left open.
+bool fields_of(const std::string& line, std::vector<std::string>& out) {
+  out.assign(1, "");
+  bool quoted = false;
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    const char c = line[i];
+    if (quoted) {
+      if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') {
+        out.back() += '"';
+        ++i;
+      } else if (c == '"') {
+        quoted = false;
+      } else {
+        out.back() += c;
+      }
+    } else if (c == '"') {
+      quoted = true;
+    } else if (c == ',') {
+      out.emplace_back();
+    } else {
+      out.back() += c;
+    }
+  }
+  return !quoted;
+}
+
+}  // namespace
+
+Table read_runs(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw UsageError(fmt::format("cannot read '{}': {}", topology::shown(path), std::strerror(errno)));
+  std::stringstream all;
+  all << in.rdbuf();
+  std::string text = all.str();
+  // A last line without its newline was cut short while being written: not a row.
+  if (!text.empty() && text.back() != '\n') text.erase(text.rfind('\n') == std::string::npos ? 0 : text.rfind('\n') + 1);
+  Table t;
+  std::stringstream lines(text);
+  std::string line;
+  int n = 0;
+  std::vector<std::string> f;
+  while (std::getline(lines, line)) {
+    ++n;
+    if (!fields_of(line, f)) throw UsageError(fmt::format("{}:{}: a quote is left open", topology::shown(path), n));
+    if (n == 1) {
+      t.header = f;
+      continue;
+    }
+    if (f.size() != t.header.size()) {
+      throw UsageError(fmt::format("{}:{}: {} fields, but the header has {}", topology::shown(path), n, f.size(), t.header.size()));
+    }
+    std::size_t run = 0;
+    const auto [end, ec] = std::from_chars(f[0].data(), f[0].data() + f[0].size(), run);
+    if (ec != std::errc{} || end != f[0].data() + f[0].size()) {
+      throw UsageError(fmt::format("{}:{}: the run number '{}' is not a number", topology::shown(path), n, topology::shown(f[0])));
+    }
+    t.rows[run] = f;
+  }
+  return t;
+}
+
+void write_table(const std::string& path, const std::vector<std::string>& header,
+                 const std::vector<std::vector<std::string>>& rows) {
+  const std::string tmp = path + ".tmp";
+  std::FILE* f = std::fopen(tmp.c_str(), "w");
+  if (!f) throw std::runtime_error(fmt::format("cannot write '{}': {}", tmp, std::strerror(errno)));
+  std::string all = csv_line(header);
+  for (const auto& r : rows) all += csv_line(r);
+  const bool ok = std::fwrite(all.data(), 1, all.size(), f) == all.size();
+  const int err = errno;
+  if (std::fclose(f) != 0 || !ok) {
+    std::remove(tmp.c_str());
+    throw std::runtime_error(fmt::format("cannot write '{}': {}", path, std::strerror(ok ? errno : err)));
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    throw std::runtime_error(fmt::format("cannot write '{}': {}", path, std::strerror(errno)));
+  }
+}
+
+nlohmann::ordered_json read_spec(const std::string& dir) {
+  const std::string path = dir + "/sweep.json";
+  std::ifstream in(path);
+  if (!in) throw UsageError(fmt::format("'{}' is not a sweep's directory: no sweep.json", topology::shown(dir)));
+  try {
+    return nlohmann::ordered_json::parse(in);
+  } catch (const nlohmann::json::exception&) {
+    throw UsageError(fmt::format("'{}': not a sweep's description (JSON)", topology::shown(path)));
+  }
+}
+
+}  // namespace tools::sweep_plan

@@ -1,0 +1,74 @@
+// tools/sweep_plan.hpp: what a sweep is made of — axes, points, runs — and its tables
+// (runs.csv), shared by the sweep (sweep.cpp) and its report (sweep_report.cpp).
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace tools::sweep_plan {
+
+/// One swept (or constant) value: a --set path, or "predictor".
+struct Axis {
+  std::string path;
+  std::vector<std::string> values;  // as the setting writes them
+  bool range = false;               // given as a:b:step (the axis --critical bisects)
+  bool numeric() const;
+};
+
+/// Every point and run of a sweep, numbered: point p's runs are p × seeds + 0 … seeds − 1.
+struct Plan {
+  std::string topology;
+  std::vector<Axis> axes;       // two values or more: the columns of runs.csv
+  std::vector<Axis> constants;  // one value: applied to every run
+  bool zip = false;
+  std::uint64_t seeds = 1, seed = 1;
+  double duration_s = 60;
+  std::vector<std::string> processors, links;  // the summary's, for the columns
+  std::size_t points() const;
+  /// Point p's value index on each axis (a grid: the last axis fastest; zip: all p).
+  std::vector<std::size_t> indices(std::size_t point) const;
+  std::size_t point_of(const std::vector<std::size_t>& indices) const;
+  /// The --set assignments and whether the predictor is off, for point p.
+  std::vector<std::string> settings(std::size_t point, bool* predictor_off) const;
+  /// What the sweep is, to tell a resumed or shard's directory from another sweep's.
+  nlohmann::ordered_json spec() const;
+  /// The columns of runs.csv.
+  std::vector<std::string> header() const;
+};
+
+/// The metrics of runs.csv after the axes, the seed and the status.
+std::vector<std::string> metric_columns(const Plan& p);
+
+/// Parses one --set PATH=VALUES into an axis; throws UsageError in one line.
+Axis axis(const std::string& assignment);
+
+/// A CSV table: the header and rows keyed by run number.
+struct Table {
+  std::vector<std::string> header;
+  std::map<std::size_t, std::vector<std::string>> rows;
+};
+std::string csv_line(const std::vector<std::string>& fields);
+/// Reads runs.csv; a last line cut short (a crash while writing) is left out. Throws
+/// UsageError naming the file and line of a row that does not fit the header.
+Table read_runs(const std::string& path);
+/// Writes a table whole (to a temporary file, then renamed over `path`).
+void write_table(const std::string& path, const std::vector<std::string>& header,
+                 const std::vector<std::vector<std::string>>& rows);
+
+/// Reads sweep.json of a sweep directory; throws UsageError.
+nlohmann::ordered_json read_spec(const std::string& dir);
+
+/// points.csv, the plots and report.md from the runs (sweep_report.cpp); returns "" or
+/// a one-line problem (plots that could not be made: the tables are written first).
+struct Timing {
+  double elapsed_s = 0, runs_s = 0;  // the sweep's wall time, its runs' own
+  std::size_t jobs = 1, runs = 0;
+};
+std::string report(const std::string& out, const Plan& plan, const Table& runs, const std::string& command,
+                   const std::string& critical_md, const Timing* timing);
+
+}  // namespace tools::sweep_plan
