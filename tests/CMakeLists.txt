@@ -46,6 +46,11 @@ add_executable(topology_tests main.cpp topology/topology_test.cpp topology/link_
 target_link_libraries(topology_tests PRIVATE topology doctest::doctest)
 doctest_discover_tests(topology_tests TEST_PREFIX "topology/")
 
+add_executable(tools_tests main.cpp tools/bisect_test.cpp ${PROJECT_SOURCE_DIR}/tools/bisect.cpp)
+target_include_directories(tools_tests PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(tools_tests PRIVATE doctest::doctest)
+doctest_discover_tests(tools_tests TEST_PREFIX "tools/")
+
 add_executable(nodes_tests main.cpp nodes/algorithms_test.cpp nodes/processes_test.cpp nodes/juggler_test.cpp)
 target_link_libraries(nodes_tests PRIVATE nodes doctest::doctest)
 target_compile_definitions(nodes_tests PRIVATE PATCHPANEL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -78,6 +83,21 @@ foreach(c IN LISTS patchpanel_cases)
     COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/patchpanel_test.py ${id} $<TARGET_FILE:patchpanel> ${PROJECT_SOURCE_DIR}
             ${CMAKE_CURRENT_BINARY_DIR}/patchpanel_${id})
   set_tests_properties("tools/${sentence}" PROPERTIES TIMEOUT 120)
+endforeach()
+
+# `patchpanel sweep`, tiny sweeps of the juggler as a user runs them (issue 12).
+set(sweep_cases
+  "grid:sweep makes runs.csv, points.csv, plots and a report, and a row is what run gives for its point and seed"
+  "determinism:sweep gives the same tables whatever --jobs, and three shards under GNU parallel merge to the one-job sweep"
+  "resume:sweep keeps every finished row on Ctrl-C and --resume finishes it as if run whole"
+  "bad_input:sweep refuses a bad --set, --zip, --shard or --critical in one line before any run"
+  "critical:sweep --critical bisects a link's latency to one step, its bracket borne out by the rows")
+foreach(c IN LISTS sweep_cases)
+  string(REPLACE ":" ";" parts "${c}")
+  list(GET parts 0 id)
+  list(GET parts 1 sentence)
+  add_test(NAME "tools/${sentence}" COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/sweep_test.py ${id} $<TARGET_FILE:patchpanel> ${PROJECT_SOURCE_DIR})
+  set_tests_properties("tools/${sentence}" PROPERTIES TIMEOUT 180)
 endforeach()
 
 # Broken topology files, each refused with its one line (tests/topology/broken/EXPECTED),

@@ -357,7 +357,7 @@ double success_rate(const Plan& plan, const Table& t, std::size_t point, std::si
 }
 
 // --critical: the 50 % point of the range axis, for every combination of the others.
-std::string critical(const Plan& plan, Runner& runner, Table& table, bool* stopped) {
+std::string critical(const Plan& plan, Runner& runner, Table& table, const std::string& out, bool* stopped) {
   std::size_t b = plan.axes.size();
   for (std::size_t i = 0; i < plan.axes.size(); ++i) {
     if (plan.axes[i].range) b = i;
@@ -403,7 +403,7 @@ std::string critical(const Plan& plan, Runner& runner, Table& table, bool* stopp
   }
   for (const char* h : {"axis", "critical", "holds_at", "success_holds", "fails_at", "success_fails", "resolution"}) header.push_back(h);
   std::vector<std::vector<std::string>> rows;
-  std::string md = fmt::format("| {} |\n|{}|\n", fmt::join(header, " | "), [&] {
+  std::string md = fmt::format("| {} |\n|{}\n", fmt::join(header, " | "), [&] {
     std::string s;
     for (std::size_t i = 0; i < header.size(); ++i) s += "---|";
     return s;
@@ -439,6 +439,7 @@ std::string critical(const Plan& plan, Runner& runner, Table& table, bool* stopp
     md += fmt::format("| {} |\n", fmt::join(r, " | "));
     rows.push_back(std::move(r));
   }
+  sweep_plan::write_table(out + "/critical.csv", header, rows);
   return md;
 }
 
@@ -471,46 +472,6 @@ void prepare(const std::string& out, const nlohmann::ordered_json& spec, bool re
 }
 
 }  // namespace
-
-std::vector<Critical> bisect(const std::vector<std::size_t>& n,
-                             const std::function<void(const std::vector<std::vector<std::size_t>>&)>& evaluate,
-                             const std::function<double(std::size_t, std::size_t)>& success) {
-  std::vector<Critical> out(n.size());
-  std::vector<bool> open(n.size(), true);
-  // Round one: both ends of every axis.
-  std::vector<std::vector<std::size_t>> need(n.size());
-  for (std::size_t a = 0; a < n.size(); ++a) {
-    need[a] = n[a] > 1 ? std::vector<std::size_t>{0, n[a] - 1} : std::vector<std::size_t>{0};
-  }
-  evaluate(need);
-  for (std::size_t a = 0; a < n.size(); ++a) {
-    out[a].upper = n[a] - 1;
-    if (success(a, 0) < 0.5) {
-      out[a] = {Critical::Found::fails_at_start, 0, 0};
-      open[a] = false;
-    } else if (success(a, n[a] - 1) >= 0.5) {
-      out[a] = {Critical::Found::holds_throughout, n[a] - 1, n[a] - 1};
-      open[a] = false;
-    }
-  }
-  for (;;) {
-    bool any = false;
-    for (std::size_t a = 0; a < n.size(); ++a) {
-      need[a].clear();
-      if (open[a] && out[a].upper - out[a].lower > 1) {
-        need[a].push_back((out[a].lower + out[a].upper) / 2);
-        any = true;
-      }
-    }
-    if (!any) break;
-    evaluate(need);
-    for (std::size_t a = 0; a < n.size(); ++a) {
-      if (need[a].empty()) continue;
-      (success(a, need[a][0]) >= 0.5 ? out[a].lower : out[a].upper) = need[a][0];
-    }
-  }
-  return out;
-}
 
 int sweep(const SweepOptions& o) {
   catch_stop();
@@ -547,13 +508,14 @@ int sweep(const SweepOptions& o) {
       return rows;
     }());
   }
+  if (table.header.empty()) table.header = plan.header();
   if (g_stop) return 130;
   const std::size_t before = table.rows.size();
   Runner runner(plan, o.out, std::max<std::size_t>(1, o.jobs), table, o.progress);
   bool stopped = false;
   std::string critical_md;
   if (o.critical) {
-    critical_md = critical(plan, runner, table, &stopped);
+    critical_md = critical(plan, runner, table, o.out, &stopped);
   } else {
     std::vector<std::size_t> runs;
     const std::size_t n = plan.points() * plan.seeds;
@@ -565,8 +527,7 @@ int sweep(const SweepOptions& o) {
   // runs.csv in run order, whichever job finished first.
   std::vector<std::vector<std::string>> rows;
   for (const auto& [r, row] : table.rows) rows.push_back(row);
-  sweep_plan::write_table(o.out + "/runs.csv", table.header.empty() ? plan.header() : table.header, rows);
-  if (table.header.empty()) table.header = plan.header();
+  sweep_plan::write_table(o.out + "/runs.csv", table.header, rows);
   const sweep_plan::Timing timing{runner.elapsed_s(), runner.runs_s(), std::max<std::size_t>(1, o.jobs), runner.ran()};
   const std::string problem = sweep_plan::report(o.out, plan, table, o.command, critical_md, &timing);
   const double overhead = timing.elapsed_s > 0 ? 1 - timing.runs_s / (timing.elapsed_s * static_cast<double>(std::min(timing.jobs, std::max<std::size_t>(1, runner.ran())))) : 0;

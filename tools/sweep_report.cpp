@@ -168,6 +168,7 @@ std::string report(const std::string& out, const Plan& plan, const Table& runs, 
   };
   for (std::size_t i = 0; i < pts.size(); ++i) {
     const Point& p = pts[i];
+    if (p.runs == 0) continue;  // not run (a shard's, or one --critical skipped)
     std::vector<std::string> r = {std::to_string(i)};
     r.insert(r.end(), p.values.begin(), p.values.end());
     const double s = rate(p);
@@ -243,6 +244,7 @@ std::string report(const std::string& out, const Plan& plan, const Table& runs, 
       for (const std::string& s : series) {
         dat += fmt::format("# {}\n", s.empty() ? "all" : s);
         for (std::size_t i : of[s]) {
+          if (pts[i].runs == 0) continue;
           const auto y = pl.y(pts[i]);
           const std::size_t xi = plan.indices(i).front();
           dat += fmt::format("{} {} {} {} {}\n", numeric ? x.values[xi] : std::to_string(xi), num(y[0]).empty() ? "nan" : num(y[0]),
@@ -288,6 +290,7 @@ std::string report(const std::string& out, const Plan& plan, const Table& runs, 
   for (std::size_t i = 0; i < plan.axes.size() + 6; ++i) md += "---|";
   md += "\n";
   for (const Point& p : pts) {
+    if (p.runs == 0) continue;
     md += "|";
     for (const std::string& v : p.values) md += fmt::format(" {} |", v);
     md += fmt::format(" {} | {} | {} | {} | {} | {} |\n", p.runs, p.runs ? fmt::format("{:.0f} %", 100 * rate(p)) : "",

@@ -1,0 +1,280 @@
+#!/usr/bin/env python3
+"""`patchpanel sweep` as a user runs it (issue 12): tiny sweeps of the Figure 4 juggler.
+
+usage: sweep_test.py CASE PATCHPANEL SOURCE_DIR
+Each CASE is one ctest test (tests/CMakeLists.txt); every command runs under a timeout,
+in a temporary directory of its own.
+"""
+import csv
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+PATCHPANEL = SOURCE = WORK = None
+failures = []
+
+
+def fail(msg):
+    failures.append(msg)
+
+
+def juggler():
+    return os.path.join(SOURCE, "topology", "yale_juggler.toml")
+
+
+def run(args, timeout=120):
+    try:
+        p = subprocess.run(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=timeout, cwd=WORK)
+    except subprocess.TimeoutExpired:
+        fail(f"{' '.join(args)}: still running after {timeout} s (killed)")
+        return None, "", ""
+    return p.returncode, p.stdout.decode("utf-8", "replace"), p.stderr.decode("utf-8", "replace")
+
+
+def sweep(args, out, timeout=120):
+    return run([PATCHPANEL, "sweep", juggler(), "--quiet", "--out", out] + args, timeout)
+
+
+def rows(path):
+    with open(path, newline="") as f:
+        return list(csv.reader(f))
+
+
+def read(path):
+    with open(path, "rb") as f:
+        return f.read()
+
+
+# A small grid: two latencies of a vision link × the predictor on and off, two seeds.
+GRID = ["--set", "link[00:0-20:0].latency_us=0,20000", "--predictor", "on,off", "--seeds", "2", "--duration", "3"]
+
+
+def case_grid():
+    out = os.path.join(WORK, "grid")
+    rc, so, se = sweep(GRID + ["--jobs", "2"], out)
+    if rc != 0:
+        return fail(f"sweep: exit {rc}: {se.strip()}")
+    r = rows(os.path.join(out, "runs.csv"))
+    head = r[0]
+    if head[:6] != ["run", "point", "link[00:0-20:0].latency_us", "predictor", "seed", "status"]:
+        fail(f"runs.csv columns: {head[:6]}")
+    for col in ["impacts", "drops", "longest_run_impacts", "apex_height_error_mean_m", "estimates_per_s", "load.00",
+                "link.00:0-20:0.ab", "link.12:1-10:0.ba"]:
+        if col not in head:
+            fail(f"runs.csv has no column {col}")
+    body = r[1:]
+    if len(body) != 8:
+        fail(f"runs.csv: {len(body)} rows for 2 × 2 points × 2 seeds")
+    if [row[0] for row in body] != [str(i) for i in range(8)]:
+        fail(f"runs.csv not in run order: {[row[0] for row in body]}")
+    want = [(lat, pred, seed) for lat in ("0", "20000") for pred in ("on", "off") for seed in ("1", "2")]
+    if [(row[2], row[3], row[4]) for row in body] != want:
+        fail(f"runs.csv points and seeds: {[(row[2], row[3], row[4]) for row in body]}")
+    if any(row[5] != "ok" for row in body):
+        fail(f"a run failed: {[row[5] for row in body]}")
+    p = rows(os.path.join(out, "points.csv"))
+    if len(p) != 5 or p[0][:6] != ["point", "link[00:0-20:0].latency_us", "predictor", "runs", "successes", "success_rate"]:
+        fail(f"points.csv: {p[:2]}")
+    # Its success rate is the share of its runs without a drop.
+    drops = head.index("drops")
+    for point in p[1:]:
+        mine = [row for row in body if row[1] == point[0]]
+        expect = sum(1 for row in mine if row[drops] == "0") / len(mine)
+        if abs(float(point[5]) - expect) > 1e-9:
+            fail(f"point {point[0]}: success rate {point[5]}, its runs say {expect}")
+    for name in ["success_rate", "longest_run", "apex_height_bias", "apex_height_rms", "estimates"]:
+        png = os.path.join(out, "plots", name + ".png")
+        if not os.path.exists(png) or read(png)[:8] != b"\x89PNG\r\n\x1a\n" or os.path.getsize(png) < 5000:
+            fail(f"no plot {png}")
+    report = open(os.path.join(out, "report.md")).read()
+    if "![success_rate](plots/success_rate.png)" not in report or "patchpanel sweep" not in report:
+        fail("report.md does not embed the plots or the command")
+    # A row is what `patchpanel run` gives for its point and seed (the last one: 20 ms, off, seed 2).
+    summary = os.path.join(WORK, "one.json")
+    rc, so, se = run([PATCHPANEL, "run", juggler(), "--quiet", "--set", "link[00:0-20:0].latency_us=20000", "--no-predictor",
+                      "--seed", "2", "--duration", "3", "--summary-json", summary])
+    if rc != 0:
+        return fail(f"run --set: exit {rc}: {se.strip()}")
+    s = json.load(open(summary))
+    last = body[-1]
+    for col in ["impacts", "drops", "longest_run_impacts", "apex_height_error_rms_m"]:
+        if float(last[head.index(col)]) != float(s[col]):
+            fail(f"row 7 {col} = {last[head.index(col)]}, but run gives {s[col]}")
+    if float(last[head.index("load.00")]) != float(s["processor_load"]["00"]):
+        fail("row 7's load of 00 differs from run's")
+
+
+def case_determinism():
+    one = os.path.join(WORK, "one")
+    rc, so, se = sweep(GRID + ["--jobs", "1"], one)
+    if rc != 0:
+        return fail(f"--jobs 1: exit {rc}: {se.strip()}")
+    two = os.path.join(WORK, "two")
+    rc, so, se = sweep(GRID + ["--jobs", "2"], two)
+    if rc != 0:
+        return fail(f"--jobs 2: exit {rc}: {se.strip()}")
+    for f in ["runs.csv", "points.csv"]:
+        if read(os.path.join(one, f)) != read(os.path.join(two, f)):
+            fail(f"{f} differs between --jobs 1 and --jobs 2")
+    # Three shards under GNU parallel, then merged: the one-job sweep's tables.
+    if not shutil.which("parallel"):
+        return fail("GNU parallel is not installed (tools/dev installs Debian's parallel)")
+    cmd = [PATCHPANEL, "sweep", juggler(), "--quiet"] + GRID + ["--shard", "{}/3", "--out", os.path.join(WORK, "shard{}")]
+    p = subprocess.run(["parallel", "--will-cite", "--halt", "now,fail=1", "-j", "2", " ".join(f"'{a}'" for a in cmd), ":::", "1", "2", "3"],
+                       cwd=WORK, stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=120)
+    if p.returncode != 0:
+        return fail(f"parallel: exit {p.returncode}: {p.stderr.decode().strip()}")
+    sizes = [len(rows(os.path.join(WORK, f"shard{k}", "runs.csv"))) - 1 for k in (1, 2, 3)]
+    if sizes != [3, 3, 2]:
+        fail(f"shards hold {sizes} runs; 8 runs in 3 shards are 3, 3, 2")
+    merged = os.path.join(WORK, "merged")
+    rc, so, se = run([PATCHPANEL, "sweep", "merge"] + [os.path.join(WORK, f"shard{k}") for k in (1, 2, 3)] + ["--out", merged])
+    if rc != 0:
+        return fail(f"sweep merge: exit {rc}: {se.strip()}")
+    for f in ["runs.csv", "points.csv"]:
+        if read(os.path.join(one, f)) != read(os.path.join(merged, f)):
+            fail(f"{f}: the merge of 3 shards differs from the one-job sweep")
+    if not os.path.exists(os.path.join(merged, "plots", "success_rate.png")):
+        fail("sweep merge made no plots")
+    # Two shards of one sweep merged leave runs missing, and say so.
+    rc, so, se = run([PATCHPANEL, "sweep", "merge", os.path.join(WORK, "shard1"), os.path.join(WORK, "shard2"), "--out",
+                      os.path.join(WORK, "part")])
+    if rc != 0 or "2 runs are missing" not in se:
+        fail(f"a merge with a shard missing: exit {rc}: {se.strip()}")
+
+
+def case_resume():
+    # Eight runs, one at a time; Ctrl-C after some have finished.
+    args = ["--set", "scenario.pixel_noise=4,6,8,10", "--seeds", "2", "--duration", "8", "--jobs", "1"]
+    full = os.path.join(WORK, "full")
+    rc, so, se = sweep(args, full)
+    if rc != 0:
+        return fail(f"sweep: exit {rc}: {se.strip()}")
+    out = os.path.join(WORK, "cut")
+    p = subprocess.Popen([PATCHPANEL, "sweep", juggler(), "--quiet", "--out", out] + args, cwd=WORK,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    runs = os.path.join(out, "runs.csv")
+    deadline = time.time() + 60
+    while time.time() < deadline and (not os.path.exists(runs) or len(rows(runs)) < 3):
+        time.sleep(0.01)
+    p.send_signal(signal.SIGINT)
+    so, se = p.communicate(timeout=60)
+    se = se.decode()
+    kept = rows(runs)
+    if p.returncode != 130 or "interrupted" not in se or "go on with --resume" not in se:
+        fail(f"SIGINT: exit {p.returncode}: {se.strip()}")
+    if not 3 <= len(kept) < 9:
+        fail(f"after SIGINT runs.csv holds {len(kept) - 1} runs (expected some, not all)")
+    whole = rows(os.path.join(full, "runs.csv"))
+    if kept[1:] != whole[1:len(kept)]:
+        fail("the rows kept after SIGINT are not the first rows of the whole sweep")
+    # The same directory without --resume is refused; with it, the sweep finishes.
+    rc, so, se = sweep(args, out)
+    if rc != 2 or se.strip() != f"patchpanel: --out {out}: holds a sweep already; add --resume to go on with it, or choose another --out":
+        fail(f"no --resume: exit {rc}: {se.strip()}")
+    rc, so, se = sweep(args + ["--resume"], out)
+    if rc != 0 or f"({9 - len(kept)} new)" not in so:
+        fail(f"--resume: exit {rc}: {so.strip()} {se.strip()}")
+    for f in ["runs.csv", "points.csv"]:
+        if read(os.path.join(full, f)) != read(os.path.join(out, f)):
+            fail(f"{f} after --resume differs from the sweep run whole")
+    # Another sweep in the same directory is refused, naming what differs.
+    rc, so, se = sweep(["--set", "scenario.pixel_noise=4,6", "--seeds", "2", "--duration", "8", "--resume"], out)
+    if rc != 2 or se.strip() != f"patchpanel: --resume: {out} holds another sweep (its axes differ); choose another --out":
+        fail(f"--resume of another sweep: exit {rc}: {se.strip()}")
+
+
+def case_bad_input():
+    out = os.path.join(WORK, "bad")
+    paths = ("a path is link[A-B].KEY, processor[ID].KEY, kind[NAME].KEY, process[NAME].KEY, channel[FROM->TO].KEY, "
+             "scenario.KEY or network.KEY")
+    cases = [
+        (["--set", "link[00:0-20:9].latency_us=0:10:1"],
+         "--set 'link[00:0-20:9].latency_us=0': no link '00:0-20:9'; links: 00:0-20:0, 00:1-30:0, 00:2-12:0, "
+         "00:3-ui:0, 20:1-21:1, 30:1-31:1, 12:1-10:0, 12:2-11:0, 12:3-ui:1, 10:1-a1:0, 10:2-a2:0, 10:3-a3:0"),
+        (["--set", "lnk[00:0-20:0].latency_us=1,2"], f"--set 'lnk[00:0-20:0].latency_us=1': 'lnk[00:0-20:0].latency_us' names nothing; {paths}"),
+        (["--set", "link[00:0-20:0].latency_us=0:40"], "patchpanel: --set 'link[00:0-20:0].latency_us=0:40': a range is FROM:TO:STEP, three numbers (e.g. 0:40:2)"),
+        (["--set", "link[00:0-20:0].latency_us=0:40:0"], "patchpanel: --set 'link[00:0-20:0].latency_us=0:40:0': the step 0 must be above 0"),
+        (["--set", "link[00:0-20:0].latency_us=1,,2"], "patchpanel: --set 'link[00:0-20:0].latency_us=1,,2': an empty value in the list"),
+        (["--set", "link[00:0-20:0].latency_us=-5,5"],
+         "--set 'link[00:0-20:0].latency_us=-5': link 00:0-20:0: 'latency_us' = -5 is out of range; valid: 0 to 1000000000"),
+        (["--set", "link[00:0-20:0].latency_us=1,2,3", "--set", "link[00:1-30:0].latency_us=1,2", "--zip"],
+         "patchpanel: --zip: the axes must have as many values each; link[00:0-20:0].latency_us has 3, link[00:1-30:0].latency_us has 2"),
+        (["--predictor", "maybe"], "patchpanel: --predictor maybe: expected on, off or on,off"),
+        (["--shard", "0/3"], "patchpanel: --shard 0/3: expected K/N with 1 ≤ K ≤ N (shard K of N: every N-th run from the K-th)"),
+        (["--set", "scenario.pixel_noise=1,2", "--critical"], "patchpanel: --critical bisects an axis given as FROM:TO:STEP; none is"),
+        (["--set", "link[00:0-20:0].latency_us=0:10:1", "--critical", "--shard", "1/2"],
+         "patchpanel: --critical chooses its runs as it goes; it cannot be split into --shard parts"),
+        (["--set", "link[00:0-20:0].latency_us=0:10:1", "--set", "link[00:1-30:0].latency_us=0:10:1", "--critical"],
+         "patchpanel: --critical bisects one FROM:TO:STEP axis; 2 are (link[00:0-20:0].latency_us, link[00:1-30:0].latency_us): "
+         "sweep one, or pair them with --zip"),
+    ]
+    for args, want in cases:
+        rc, so, se = sweep(args, out)
+        if rc != 2 or se.strip() != want:
+            fail(f"{' '.join(args)}: exit {rc}, said {se.strip()!r}, expected {want!r}")
+        if os.path.exists(os.path.join(out, "runs.csv")):
+            fail(f"{' '.join(args)}: wrote runs.csv before refusing")
+    rc, so, se = run([PATCHPANEL, "sweep", juggler(), "--set", "scenario.pixel_noise=1"])
+    if rc != 2 or se.strip() != "patchpanel: sweep: --out DIR is required: where the results go":
+        fail(f"no --out: exit {rc}: {se.strip()}")
+
+
+def case_critical():
+    # The synchronous vision link starves the observer when its latency nears a field's
+    # time (docs/latency.md); the bisection's bracket is borne out by the rows it ran.
+    out = os.path.join(WORK, "critical")
+    rc, so, se = sweep(["--set", "link[00:0-20:0].latency_us=0:32000:2000", "--seeds", "2", "--duration", "6", "--jobs", "2",
+                        "--critical"], out)
+    if rc != 0:
+        return fail(f"--critical: exit {rc}: {se.strip()}")
+    line = [l for l in so.splitlines() if l.startswith("critical ")]
+    if len(line) != 1:
+        return fail(f"--critical printed {so!r}")
+    body = rows(os.path.join(out, "runs.csv"))
+    head, body = body[0], body[1:]
+    lat, drops = head.index("link[00:0-20:0].latency_us"), head.index("drops")
+    rate = {}
+    for row in body:
+        rate.setdefault(int(row[lat]), []).append(row[drops] == "0")
+    # 17 values: both ends, then 4 halvings; never a value twice.
+    if len(rate) > 2 + 4 or any(len(v) != 2 for v in rate.values()):
+        fail(f"the bisection ran {sorted(rate)} with {[len(v) for v in rate.values()]} seeds")
+    crit = [l for l in open(os.path.join(out, "report.md")).read().splitlines()
+            if l.startswith("| link[00:0-20:0].latency_us |") and l.split("|")[2].strip().isdigit()]
+    if len(crit) != 1:
+        return fail("report.md has no critical table row")
+    cells = [c.strip() for c in crit[0].strip("|").split("|")]
+    critical, holds, fails = int(cells[1]), int(cells[2]), int(cells[4])
+    if fails - holds != 2000 or critical != fails:
+        fail(f"the bracket ({holds}, {fails}] is not one step wide")
+    if sum(rate[holds]) / 2 < 0.5 or sum(rate[fails]) / 2 >= 0.5:
+        fail(f"the rows do not bear out the bracket: {rate[holds]} at {holds}, {rate[fails]} at {fails}")
+    if line[0] != f"critical link[00:0-20:0].latency_us = {fails} (success {100 * sum(rate[holds]) / 2:.0f} % at {holds}, " \
+                  f"{100 * sum(rate[fails]) / 2:.0f} % at {fails})":
+        fail(f"the printed line: {line[0]!r}")
+
+
+def main():
+    global PATCHPANEL, SOURCE, WORK
+    case, PATCHPANEL, SOURCE = sys.argv[1], os.path.abspath(sys.argv[2]), os.path.abspath(sys.argv[3])
+    WORK = tempfile.mkdtemp(prefix=f"sweep_{case}_")
+    try:
+        globals()["case_" + case]()
+    finally:
+        if not failures:
+            shutil.rmtree(WORK, ignore_errors=True)
+    for f in failures:
+        print("FAIL:", f)
+    if failures:
+        print("(files kept in", WORK + ")")
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
