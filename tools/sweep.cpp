@@ -28,6 +28,8 @@
 
 #include "juggle.hpp"
 #include "nodes/juggler.hpp"
+#include "nodes/scenario.hpp"
+#include "sim/camera.hpp"
 #include "sweep_plan.hpp"
 #include "topology/topology.hpp"
 
@@ -308,6 +310,9 @@ Plan plan_of(const SweepOptions& o, std::string* fingerprint) {
     return topology::load(o.topology, registry, s);
   };
   const topology::Topology first = check(0);
+  // The cameras' noise images depend on the camera alone (not the seed): made once here,
+  // every run's process has them from the fork (some 40 M instructions a run otherwise).
+  for (const auto& cam : nodes::scenario_from(first, o.seed).plant.cameras) sim::Camera(cam).prepare();
   for (const auto& x : first.processors) p.processors.push_back(x.id);
   for (const auto& l : first.links) p.links.push_back(fmt::format("{}:{}-{}:{}", l.a, l.port_a, l.b, l.port_b));
   constexpr std::size_t kMostChecked = 2000;
