@@ -290,10 +290,14 @@ Plan plan_of(const SweepOptions& o, std::string* fingerprint) {
     (a.values.size() > 1 ? p.axes : p.constants).push_back(a);
   }
   if (o.zip) {
+    std::vector<const Axis*> zipped;
     for (const Axis& a : p.axes) {
-      if (a.values.size() != p.axes.front().values.size()) {
+      if (a.path != "predictor") zipped.push_back(&a);
+    }
+    for (const Axis* a : zipped) {
+      if (a->values.size() != zipped.front()->values.size()) {
         std::string sizes;
-        for (const Axis& b : p.axes) sizes += fmt::format("{}{} has {}", sizes.empty() ? "" : ", ", b.path, b.values.size());
+        for (const Axis* b : zipped) sizes += fmt::format("{}{} has {}", sizes.empty() ? "" : ", ", b->path, b->values.size());
         throw UsageError(fmt::format("--zip: the axes must have as many values each; {}", sizes));
       }
     }
@@ -319,11 +323,10 @@ Plan plan_of(const SweepOptions& o, std::string* fingerprint) {
   if (p.points() <= kMostChecked) {
     for (std::size_t i = 1; i < p.points(); ++i) check(i);
   } else {
-    for (std::size_t a = 0; a < p.axes.size(); ++a) {
-      for (std::size_t v = 0; v < p.axes[a].values.size(); ++v) {
+    for (const auto& g : p.groups()) {
+      for (std::size_t v = 0; v < p.axes[g.front()].values.size(); ++v) {
         std::vector<std::size_t> idx(p.axes.size(), 0);
-        if (p.zip) std::fill(idx.begin(), idx.end(), v);
-        idx[a] = v;
+        for (std::size_t i : g) idx[i] = v;
         check(p.point_of(idx));
       }
     }
@@ -361,29 +364,33 @@ double success_rate(const Plan& plan, const Table& t, std::size_t point, std::si
   return n ? static_cast<double>(ok) / static_cast<double>(n) : 0;
 }
 
-// --critical: the 50 % point of the range axis, for every combination of the others.
+// --critical: the 50 % point of the range axis (or --zip group), for every combination
+// of the other axes.
 std::string critical(const Plan& plan, Runner& runner, Table& table, const std::string& out, bool* stopped) {
-  std::size_t b = plan.axes.size();
-  for (std::size_t i = 0; i < plan.axes.size(); ++i) {
-    if (plan.axes[i].range) b = i;
-  }
-  const std::vector<std::size_t> lengths = [&] {
-    std::size_t combos = 1;
-    for (std::size_t i = 0; i < plan.axes.size(); ++i) {
-      if (i != b && !plan.zip) combos *= plan.axes[i].values.size();
+  const auto groups = plan.groups();
+  std::size_t bg = 0;  // the bisected group
+  for (std::size_t g = 0; g < groups.size(); ++g) {
+    for (std::size_t i : groups[g]) {
+      if (plan.axes[i].range) bg = g;
     }
-    return std::vector<std::size_t>(combos, plan.axes[b].values.size());
-  }();
-  // Combination c's point at index v of the bisected axis.
+  }
+  const std::size_t b = groups[bg].front();
+  std::size_t combos = 1;
+  for (std::size_t g = 0; g < groups.size(); ++g) {
+    if (g != bg) combos *= plan.axes[groups[g].front()].values.size();
+  }
+  const std::vector<std::size_t> lengths(combos, plan.axes[b].values.size());
+  // Combination c's point at index v of the bisected group.
   auto point = [&](std::size_t c, std::size_t v) {
-    std::vector<std::size_t> idx(plan.axes.size(), v);
-    if (!plan.zip) {
-      for (std::size_t i = plan.axes.size(); i-- > 0;) {
-        if (i == b) continue;
-        idx[i] = c % plan.axes[i].values.size();
-        c /= plan.axes[i].values.size();
+    std::vector<std::size_t> idx(plan.axes.size(), 0);
+    for (std::size_t g = groups.size(); g-- > 0;) {
+      std::size_t at = v;
+      if (g != bg) {
+        const std::size_t n = plan.axes[groups[g].front()].values.size();
+        at = c % n;
+        c /= n;
       }
-      idx[b] = v;
+      for (std::size_t i : groups[g]) idx[i] = at;
     }
     return plan.point_of(idx);
   };
@@ -397,14 +404,14 @@ std::string critical(const Plan& plan, Runner& runner, Table& table, const std::
             for (std::size_t s = 0; s < plan.seeds; ++s) runs.push_back(point(c, v) * plan.seeds + s);
           }
         }
-        if (!runner.run(runs, fmt::format("bisection round {}: ", ++round))) *stopped = true;
+        if (!*stopped && !runner.run(runs, fmt::format("bisection round {}: ", ++round))) *stopped = true;
       },
       [&](std::size_t c, std::size_t v) { return *stopped ? 1.0 : success_rate(plan, table, point(c, v)); });
   if (*stopped) return "";
   const Axis& ax = plan.axes[b];
   std::vector<std::string> header;
   for (std::size_t i = 0; i < plan.axes.size(); ++i) {
-    if (i != b && !plan.zip) header.push_back(plan.axes[i].path);
+    if (std::find(groups[bg].begin(), groups[bg].end(), i) == groups[bg].end()) header.push_back(plan.axes[i].path);
   }
   for (const char* h : {"axis", "critical", "holds_at", "success_holds", "fails_at", "success_fails", "resolution"}) header.push_back(h);
   std::vector<std::vector<std::string>> rows;
@@ -413,13 +420,14 @@ std::string critical(const Plan& plan, Runner& runner, Table& table, const std::
     for (std::size_t i = 0; i < header.size(); ++i) s += "---|";
     return s;
   }());
-  const std::string resolution = ax.values.size() > 1 ? fmt::format("{}", std::stod(ax.values[1]) - std::stod(ax.values[0])) : "";
+  const auto step = ax.values.size() > 1 ? std::abs(std::stod(ax.values[1]) - std::stod(ax.values[0])) : 0.0;
+  const std::string resolution = fmt::format("{}", step);
   for (std::size_t c = 0; c < found.size(); ++c) {
     std::vector<std::string> r;
     std::string others;
     const std::vector<std::size_t> idx = plan.indices(point(c, 0));
     for (std::size_t i = 0; i < plan.axes.size(); ++i) {
-      if (i == b || plan.zip) continue;
+      if (std::find(groups[bg].begin(), groups[bg].end(), i) != groups[bg].end()) continue;
       r.push_back(plan.axes[i].values[idx[i]]);
       others += fmt::format(", {}={}", plan.axes[i].path, plan.axes[i].values[idx[i]]);
     }
@@ -433,10 +441,10 @@ std::string critical(const Plan& plan, Runner& runner, Table& table, const std::
                          ax.values[f.lower], 100 * s_hi, ax.values[f.upper], others);
     } else if (f.found == Critical::Found::holds_throughout) {
       r.insert(r.end(), {"", ax.values.back(), fmt::format("{}", s_lo), "", ""});
-      line = fmt::format("critical {}: above {} (success {:.0f} % there){}", ax.path, ax.values.back(), 100 * s_lo, others);
+      line = fmt::format("critical {}: beyond {} (success {:.0f} % there){}", ax.path, ax.values.back(), 100 * s_lo, others);
     } else {
       r.insert(r.end(), {ax.values.front(), "", "", ax.values.front(), fmt::format("{}", s_hi)});
-      line = fmt::format("critical {}: {} or below (success {:.0f} % at {} already){}", ax.path, ax.values.front(), 100 * s_hi,
+      line = fmt::format("critical {}: {} or before (success {:.0f} % at {} already){}", ax.path, ax.values.front(), 100 * s_hi,
                          ax.values.front(), others);
     }
     r.push_back(resolution);
@@ -486,14 +494,17 @@ int sweep(const SweepOptions& o) {
   if (!o.shard.empty()) shard = shard_of(o.shard);
   if (o.critical) {
     if (shard) throw UsageError("--critical chooses its runs as it goes; it cannot be split into --shard parts");
-    std::size_t ranges = 0;
+    std::size_t ranges = 0, groups = 0;
     std::string names;
     for (const Axis& a : plan.axes) {
       ranges += a.range;
       if (a.range) names += (names.empty() ? "" : ", ") + a.path;
     }
+    for (const auto& g : plan.groups()) {
+      groups += std::any_of(g.begin(), g.end(), [&](std::size_t i) { return plan.axes[i].range; });
+    }
     if (ranges == 0) throw UsageError("--critical bisects an axis given as FROM:TO:STEP; none is");
-    if (ranges > 1 && !plan.zip) {
+    if (groups > 1) {
       throw UsageError(fmt::format("--critical bisects one FROM:TO:STEP axis; {} are ({}): sweep one, or pair them with --zip", ranges, names));
     }
   }

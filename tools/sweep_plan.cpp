@@ -108,31 +108,43 @@ Axis axis(const std::string& assignment) {
   return a;
 }
 
+std::vector<std::vector<std::size_t>> Plan::groups() const {
+  std::vector<std::vector<std::size_t>> g;
+  std::optional<std::size_t> zipped;
+  for (std::size_t i = 0; i < axes.size(); ++i) {
+    if (zip && axes[i].path != "predictor") {
+      if (!zipped) {
+        zipped = g.size();
+        g.emplace_back();
+      }
+      g[*zipped].push_back(i);
+    } else {
+      g.push_back({i});
+    }
+  }
+  return g;
+}
+
 std::size_t Plan::points() const {
-  if (axes.empty()) return 1;
-  if (zip) return axes.front().values.size();
   std::size_t n = 1;
-  for (const Axis& a : axes) n *= a.values.size();
+  for (const auto& g : groups()) n *= axes[g.front()].values.size();
   return n;
 }
 
 std::vector<std::size_t> Plan::indices(std::size_t point) const {
   std::vector<std::size_t> out(axes.size());
-  for (std::size_t i = axes.size(); i-- > 0;) {
-    if (zip) {
-      out[i] = point;
-    } else {
-      out[i] = point % axes[i].values.size();
-      point /= axes[i].values.size();
-    }
+  const auto gs = groups();
+  for (std::size_t k = gs.size(); k-- > 0;) {
+    const std::size_t n = axes[gs[k].front()].values.size();
+    for (std::size_t i : gs[k]) out[i] = point % n;
+    point /= n;
   }
   return out;
 }
 
 std::size_t Plan::point_of(const std::vector<std::size_t>& idx) const {
-  if (zip) return idx.empty() ? 0 : idx.front();
   std::size_t p = 0;
-  for (std::size_t i = 0; i < axes.size(); ++i) p = p * axes[i].values.size() + idx[i];
+  for (const auto& g : groups()) p = p * axes[g.front()].values.size() + idx[g.front()];
   return p;
 }
 

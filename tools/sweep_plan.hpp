@@ -29,7 +29,10 @@ struct Plan {
   double duration_s = 60;
   std::vector<std::string> processors, links;  // the summary's, for the columns
   std::size_t points() const;
-  /// Point p's value index on each axis (a grid: the last axis fastest; zip: all p).
+  /// The axes that move together, in order: with --zip every --set axis in one group
+  /// (the predictor apart, a grid over them), else each axis alone.
+  std::vector<std::vector<std::size_t>> groups() const;
+  /// Point p's value index on each axis (a grid of the groups, the last fastest).
   std::vector<std::size_t> indices(std::size_t point) const;
   std::size_t point_of(const std::vector<std::size_t>& indices) const;
   /// The --set assignments and whether the predictor is off, for point p.

@@ -225,10 +225,17 @@ std::string report(const std::string& out, const Plan& plan, const Table& runs, 
     // The series: combinations of the other axes, in point order.
     std::vector<std::string> series;
     std::map<std::string, std::vector<std::size_t>> of;  // series → its points, by x
+    // The axes that move with x (a --zip group) label no series.
+    std::vector<bool> with_x(plan.axes.size(), false);
+    for (const auto& g : plan.groups()) {
+      if (g.front() == 0) {
+        for (std::size_t i : g) with_x[i] = true;
+      }
+    }
     for (std::size_t i = 0; i < pts.size(); ++i) {
       std::string label;
       for (std::size_t a = 1; a < plan.axes.size(); ++a) {
-        label += fmt::format("{}{}={}", label.empty() ? "" : ", ", plan.axes[a].path, pts[i].values[a]);
+        if (!with_x[a]) label += fmt::format("{}{}={}", label.empty() ? "" : ", ", plan.axes[a].path, pts[i].values[a]);
       }
       if (!of.count(label)) series.push_back(label);
       of[label].push_back(i);
@@ -272,7 +279,7 @@ std::string report(const std::string& out, const Plan& plan, const Table& runs, 
                     plan.points(), plan.seeds, plan.seed, plan.seed + plan.seeds - 1, plan.duration_s);
   for (const Axis& a : plan.axes) md += fmt::format("- axis `{}`: {}\n", a.path, fmt::join(a.values, ", "));
   for (const Axis& a : plan.constants) md += fmt::format("- constant `{}` = {}\n", a.path, a.values.front());
-  if (plan.zip) md += "- the axes are paired (--zip), not a grid\n";
+  if (plan.zip) md += "- the --set axes are paired (--zip), value by value\n";
   md += "\nA run succeeds when it has no drop. One run again, exactly (its row of runs.csv):\n\n```sh\npatchpanel run " +
         plan.topology;
   {

@@ -107,6 +107,17 @@ def case_grid():
             fail(f"row 7 {col} = {last[head.index(col)]}, but run gives {s[col]}")
     if float(last[head.index("load.00")]) != float(s["processor_load"]["00"]):
         fail("row 7's load of 00 differs from run's")
+    # --zip pairs the --set axes; the predictor is a grid axis over the pairs.
+    zipped = os.path.join(WORK, "zip")
+    rc, so, se = sweep(["--set", "link[00:0-20:0].latency_us=0,5000,10000", "--set", "link[00:1-30:0].latency_us=0,5000,10000",
+                        "--zip", "--predictor", "on,off", "--duration", "2"], zipped)
+    if rc != 0:
+        return fail(f"--zip: exit {rc}: {se.strip()}")
+    p = rows(os.path.join(zipped, "points.csv"))
+    got = [(r[1], r[2], r[3]) for r in p[1:]]
+    want = [(v, v, pred) for v in ("0", "5000", "10000") for pred in ("on", "off")]
+    if got != want:
+        fail(f"--zip with --predictor on,off: points {got}, expected {want}")
 
 
 def case_determinism():
