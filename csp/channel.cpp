@@ -120,11 +120,15 @@ void ChannelCore::poison() {
     // it orders after the acknowledgement of any message taken before: if that
     // acknowledgement is on its way the write completes, otherwise it fails. The
     // writer's kernel never decides on its own.
+    // On a pipelined link every message not taken is dropped, and a writer waiting for
+    // room fails (one whose message has left the line has completed).
     reader_kernel_->post([this] {
+      if (pipe_) pipe_poison_reader_side();
       reader_kernel_->cancel(&arrival_);
       arrived_ = false;
       wake_poisoned(reader_);
       writer_kernel_->post([this] {
+        if (pipe_) pipe_->writer_waits = false;
         if (!ack_.scheduled()) wake_poisoned(writer_);
       });
     });
@@ -134,11 +138,8 @@ void ChannelCore::poison() {
   if (pipe_) {
     // Every message not yet taken is dropped; a write whose message has left the line
     // has completed (its resumption is due), one waiting for room in the window fails.
-    link_->end(0).kernel().cancel(&arrival_);
-    pipe_->flights.clear();
-    pipe_->arrived = 0;
+    pipe_poison_reader_side();
     pipe_->writer_waits = false;
-    arrived_ = false;
   } else if (link_ && !ack_.scheduled()) {
     // A message the reader has taken is delivered: its acknowledgement still completes
     // the write. Only a message not yet taken is dropped, and its write fails.
@@ -250,31 +251,40 @@ int ChannelCore::writer_direction_slow(const ProcessState& p) {
   return d;
 }
 
-void ChannelCore::refuse_pipelined(const char* why) const {
-  throw std::invalid_argument(fmt::format(
-      "channel '{}' runs over pipelined link {} and {}; a pipelined link works within one thread: "
-      "valid: --clock virtual, --threads 1, or mode = \"synchronous\" on that link",
-      name_, link_->label(), why));
-}
-
 void ChannelCore::pipe_send(ProcessState& p, MessageBytes bytes) {
   const int d = writer_direction(p);
   Kernel& k = kernel_of(p);
   Time start = k.now();
   const std::size_t n = bytes.size();
   const Time arrival = link_->send(d, k.now(), n, &start);
-  dir_ = d;
+  if (!crosses_kernels()) dir_ = d;  // (the reader's side's, across kernels)
   if (k.trace()) detail::trace_link_send(k, *link_, d, name_, n, start, arrival, detail::next_flow_id(k));
-  pipe_->flights.push_back({std::move(bytes), arrival});
-  if (pipe_->arrived + 1 == pipe_->flights.size()) k.schedule(&arrival_, arrival);
+  ++pipe_->in_flight;
   k.schedule(&ack_, start + link_->transmission_ns(n));  // the writer resumes: its message has left
+  if (remote_) return remote_->send(bytes.bytes(), arrival - k.now(), remote_seq_++);
+  if (crosses_kernels()) {
+    reader_kernel_->post([this, b = std::make_shared<MessageBytes>(std::move(bytes)), arrival] { pipe_push(std::move(*b), arrival); });
+    return;
+  }
+  pipe_push(std::move(bytes), arrival);
+}
+
+void ChannelCore::pipe_push(MessageBytes bytes, Time arrival) {
+  if (poisoned()) return;  // dropped: its write completed when it left the line
+  Pipe& q = *pipe_;
+  Kernel& k = reader_side();
+  // In order: a message never arrives before the one sent before it (the link's model
+  // sees to it on one kernel; a transport's own delays might not).
+  if (!q.flights.empty()) arrival = std::max(arrival, q.flights.back().arrival);
+  q.flights.push_back({std::move(bytes), arrival});
+  if (q.arrived + 1 == q.flights.size()) k.schedule(&arrival_, std::max(arrival, k.now()));
 }
 
 void ChannelCore::pipe_arrived() {
   Pipe& q = *pipe_;
   ++q.arrived;
-  // Arrivals never decrease on a direction (Link::occupy), so the next is not in the past.
-  if (q.arrived < q.flights.size()) link_->end(0).kernel().schedule(&arrival_, q.flights[q.arrived].arrival);
+  Kernel& k = reader_side();
+  if (q.arrived < q.flights.size()) k.schedule(&arrival_, std::max(q.flights[q.arrived].arrival, k.now()));
 }
 
 void ChannelCore::pipe_taken() {
@@ -282,10 +292,25 @@ void ChannelCore::pipe_taken() {
   q.flights.pop_front();
   --q.arrived;
   arrived_ = q.arrived > 0;
-  if (q.writer_waits) {
+  if (remote_) return remote_->acknowledge(0, remote_seq_++);
+  if (crosses_kernels()) return writer_kernel_->post([this] { pipe_room(); });
+  pipe_room();
+}
+
+void ChannelCore::pipe_room() {
+  Pipe& q = *pipe_;
+  --q.in_flight;
+  if (q.writer_waits && !poisoned()) {
     q.writer_waits = false;
     send_waiting();
   }
+}
+
+void ChannelCore::pipe_poison_reader_side() {
+  reader_side().cancel(&arrival_);
+  pipe_->flights.clear();
+  pipe_->arrived = 0;
+  arrived_ = false;
 }
 
 void ChannelCore::acknowledge() {
@@ -308,13 +333,21 @@ void ChannelCore::remote_arrival(std::span<const std::uint8_t> bytes, Time model
   std::vector<std::uint8_t> copy(bytes.begin(), bytes.end());
   reader_kernel_->post([this, copy = std::move(copy), modelled_ns] {
     if (poisoned()) return;  // dropped: the writer hears so from this host's decision
+    if (pipe_) {
+      MessageBytes b;
+      std::copy(copy.begin(), copy.end(), b.reset(copy.size()));
+      return pipe_push(std::move(b), reader_kernel_->now() + modelled_ns);
+    }
     std::copy(copy.begin(), copy.end(), bytes_.reset(copy.size()));
     reader_kernel_->schedule(&arrival_, reader_kernel_->now() + modelled_ns);
   });
 }
 
 void ChannelCore::remote_acknowledged(Time modelled_ns) {
-  writer_kernel_->post([this, modelled_ns] { writer_kernel_->schedule(&ack_, writer_kernel_->now() + modelled_ns); });
+  writer_kernel_->post([this, modelled_ns] {
+    if (pipe_) return pipe_room();  // a message was taken: room in the window
+    writer_kernel_->schedule(&ack_, writer_kernel_->now() + modelled_ns);
+  });
 }
 
 void ChannelCore::remote_poisoned() {
@@ -323,6 +356,7 @@ void ChannelCore::remote_poisoned() {
       // The reader's host has decided: an acknowledgement that came before the decision
       // completes the write; otherwise the write fails.
       poisoned_.store(true, std::memory_order_release);
+      if (pipe_) pipe_->writer_waits = false;
       if (!ack_.scheduled()) wake_poisoned(writer_);
       return;
     }
@@ -334,6 +368,7 @@ void ChannelCore::decide_remote_poison() {
   if (poisoned_.exchange(true, std::memory_order_acq_rel)) return;
   // A message not yet taken is dropped; the writer's host hears the decision after the
   // acknowledgement of any message taken before (one stream, in order).
+  if (pipe_) pipe_poison_reader_side();
   reader_kernel_->cancel(&arrival_);
   arrived_ = false;
   wake_poisoned(reader_);

@@ -8,10 +8,13 @@
 //     an ALT that has already been woken leaves the newcomer waiting;
 //   - on a link, the writer always waits: the message is encoded, crosses the link,
 //     waits for the reader, and the writer resumes when the acknowledgement is back;
-//   - on a pipelined link (one kernel only: set_kernels and set_remote refuse one), a
-//     FIFO of at most `window` messages in flight (Pipe): the writer resumes when its
-//     message has left the line, or, with the window full, waits for the reader to take
-//     the oldest and then sends; messages arrive in order, each taken once;
+//   - on a pipelined link, a FIFO of at most `window` messages in flight (Pipe): the
+//     writer resumes when its message has left the line, or, with the window full,
+//     waits for the reader to take the oldest and then sends; messages arrive in order,
+//     each taken once. Its writer's side (the count in flight, a writer waiting for room)
+//     is the writer's kernel's, its reader's side (the messages on their way or arrived)
+//     the reader's: across kernels or hosts each message is posted (sent) to the reader's
+//     side, and each take back to the writer's, as the acknowledgement is otherwise;
 //   - across kernels (processors run by different threads, set_kernels()), the same:
 //     the message and its acknowledgement go by Kernel::post, timed by the link's
 //     model if there is a link (else at once). Each side's state (the waiting writer;
@@ -99,7 +102,6 @@ class ChannelCore {
   /// crosses threads (see the top of this file); set before either end is used.
   void set_kernels(Kernel* writer, Kernel* reader) {
     if (writer == reader) return;
-    if (pipe_) refuse_pipelined("joins processors run by different threads");
     writer_kernel_ = writer;
     reader_kernel_ = reader;
     slow_ = true;
@@ -111,7 +113,6 @@ class ChannelCore {
   /// writing end if `writes_here`, else the reading end (csp/remote.hpp). Set before
   /// the end is used; `r` must outlive the channel's use.
   void set_remote(Remote* r, Kernel& local, bool writes_here) {
-    if (pipe_) refuse_pipelined("joins processors on different hosts");
     remote_ = r;
     writes_here_ = writes_here;
     writer_kernel_ = reader_kernel_ = &local;
@@ -168,7 +169,6 @@ class ChannelCore {
  protected:
   [[noreturn, gnu::cold, gnu::noinline]] void misuse(const char* op, const char* what) const;
   [[noreturn, gnu::cold, gnu::noinline]] void refuse_output_guard() const;
-  [[noreturn, gnu::cold, gnu::noinline]] void refuse_pipelined(const char* why) const;
   [[gnu::noinline]] void claim(EndHolder& e, ProcessState& p);
   /// Throws unless the reader `p` is at the link's other end from the writer.
   void check_reader_end(const ProcessState& p) {
@@ -211,23 +211,33 @@ class ChannelCore {
   bool writes_here_ = false;   // between hosts: this host has the writing end
   std::uint64_t remote_seq_ = 0;
 
-  // A pipelined link's messages in flight, oldest first; the first `arrived` of them
-  // have arrived, and arrival_ is scheduled for the next one if any.
+  // A pipelined link's messages. The reader's side: those on their way or arrived, oldest
+  // first; the first `arrived` of them have arrived, and arrival_ is scheduled for the
+  // next one if any. The writer's side: how many it sent that it has not heard were taken.
   struct Pipe {
     struct Flight {
       MessageBytes bytes;
       Time arrival;
     };
-    std::deque<Flight> flights;
+    std::deque<Flight> flights;  // the reader's side
     std::size_t arrived = 0;
     std::size_t window = 1;
-    bool writer_waits = false;  // writer_ waits for room in the window, its value not sent
+    std::size_t in_flight = 0;   // the writer's side
+    bool writer_waits = false;   // writer_ waits for room in the window, its value not sent
   };
   std::unique_ptr<Pipe> pipe_;  // only on a pipelined link
-  // Pipelined: the head has arrived; schedules the next arrival.
+  // The kernel of the reading end (one kernel: the link's).
+  Kernel& reader_side() const { return reader_kernel_ ? *reader_kernel_ : link_->end(0).kernel(); }
+  // Pipelined, the reader's side: a message is on its way, arriving at `arrival`.
+  void pipe_push(MessageBytes bytes, Time arrival);
+  // Pipelined, the reader's side: the head has arrived; schedules the next arrival.
   void pipe_arrived();
-  // Pipelined: the reader took the head; frees its room, sending a waiting writer's value.
+  // Pipelined, the reader's side: the reader took the head; tells the writer's side.
   void pipe_taken();
+  // Pipelined, the writer's side: a message was taken; sends a waiting writer's value.
+  void pipe_room();
+  // Pipelined, either side: poison drops what was not taken; a writer waiting for room fails.
+  void pipe_poison_reader_side();
   // Pipelined: sends the value of the writer waiting for room (Channel<T> knows its type).
   virtual void send_waiting() = 0;
   // Pipelined: puts an encoded message on the line; the writer resumes when it has left.
@@ -462,8 +472,8 @@ Out<T> Channel<T>::out() {
 template <class T>
 void Channel<T>::send(ProcessState& p, const T& v) {
   if (pipe_) {
-    if (pipe_->flights.size() >= pipe_->window) {
-      pipe_->writer_waits = true;  // sent when the reader takes the oldest (pipe_taken)
+    if (pipe_->in_flight >= pipe_->window) {
+      pipe_->writer_waits = true;  // sent when the reader has taken the oldest (pipe_room)
       return;
     }
     MessageBytes b;

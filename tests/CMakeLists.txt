@@ -123,7 +123,7 @@ if(TARGET csp_dds)
   add_dependencies(dds_tests dds_peer)
   doctest_discover_tests(dds_tests TEST_PREFIX "dds/" PROPERTIES RESOURCE_LOCK dds)
   # The juggler on three hosts, as a user runs it (tests/tools/distributed_test.py).
-  foreach(c juggles kill_vision kill_control kill_plant stop_launch stop_node bad_input namespaces)
+  foreach(c juggles pipelined kill_vision kill_control kill_plant stop_launch stop_node bad_input namespaces)
     add_test(NAME "dds/distributed ${c}"
       COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/distributed_test.py ${c} $<TARGET_FILE:patchpanel> ${PROJECT_SOURCE_DIR})
     set_tests_properties("dds/distributed ${c}" PROPERTIES RESOURCE_LOCK dds RUN_SERIAL TRUE TIMEOUT 180)

@@ -253,7 +253,9 @@ int launch(const LaunchOptions& o) {
 #endif
   topology::Registry registry;
   nodes::register_juggler(registry);
-  topology::Topology topo = topology::load(o.topology, registry);
+  std::vector<topology::Setting> settings;
+  for (const std::string& a : o.settings) settings.push_back(topology::setting(a));
+  topology::Topology topo = topology::load(o.topology, registry, settings);  // a bad setting stops no node
   if (topo.hosts.empty()) {
     throw UsageError(fmt::format("launch: {} declares no hosts ([[host]]): it runs in one process (patchpanel run)",
                                  topology::shown(o.topology)));

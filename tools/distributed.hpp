@@ -89,6 +89,7 @@ struct LaunchOptions {
   std::string topology;
   std::string summary_path, log_path, figure_path;
   std::vector<std::string> addresses;
+  std::vector<std::string> settings;  // --set PATH=VALUE, checked here and given to every node
   bool progress = true;
 };
 

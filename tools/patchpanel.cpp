@@ -92,6 +92,8 @@ int main(int argc, char** argv) {
       ->required()
       ->check(CLI::ExistingFile);
   node->add_option("--host", no.host, "the host this node is (a [[host]] name of the file)")->required();
+  node->add_option("--set", no.settings, "change a value of the file before it is checked, as for `run` (give the same "
+                                        "on every host: the start compares the topologies)");
   node->add_option("--address", no.addresses, "a host's address, overriding the file's: HOST=ADDRESS; repeatable");
   node->add_option("--wait", no.wait_s, "seconds to wait at the start for every other host")
       ->check(tools::number_in(0.1, 3600))
@@ -124,6 +126,7 @@ int main(int argc, char** argv) {
   launch->add_option("--wait", launch_wait, "seconds each node waits at the start for the others")
       ->check(tools::number_in(0.1, 3600))
       ->capture_default_str();
+  launch->add_option("--set", lo.settings, "change a value of the file before it is checked, as for `run`; every node gets it");
   launch->add_option("--address", lo.addresses, "a host's address, overriding the file's: HOST=ADDRESS; repeatable");
   launch->add_option("--summary-json", lo.summary_path, "write the run's statistics, merged from every host, as JSON");
   launch->add_option("--log", lo.log_path, "write the CSV log, merged from the hosts' records");
@@ -205,6 +208,10 @@ int main(int argc, char** argv) {
         lo.node_args = {"--duration", fmt::format("{}", launch_duration), "--seed", std::to_string(launch_seed), "--wait",
                         fmt::format("{}", launch_wait)};
         if (launch_no_predictor) lo.node_args.push_back("--no-predictor");
+        for (const std::string& a : lo.settings) {
+          lo.node_args.push_back("--set");
+          lo.node_args.push_back(a);
+        }
         if (!lo.log_path.empty()) lo.node_args.push_back("--record-log");
         return tools::launch(lo);
       }

@@ -81,9 +81,11 @@ std::vector<std::string> row_of(const Plan& plan, std::size_t run, const std::st
     return r;
   }
   const auto& j = *s;
-  for (const char* k : {"impacts", "drops", "longest_run_impacts", "apexes_counted", "apex_height_error_mean_m",
-                        "apex_height_error_rms_m", "apex_horizontal_error_rms_m"}) {
-    r.push_back(field(j.value(k, nlohmann::json())));
+  // A run that counted no apex has no apex error (the summary's 0 is not a measurement).
+  const bool apexes = j.value("apexes_counted", 0) > 0;
+  for (const char* k : {"impacts", "drops", "longest_run_impacts", "apexes_counted"}) r.push_back(field(j.value(k, nlohmann::json())));
+  for (const char* k : {"apex_height_error_mean_m", "apex_height_error_rms_m", "apex_horizontal_error_rms_m"}) {
+    r.push_back(apexes ? field(j.value(k, nlohmann::json())) : "");
   }
   const double sim_s = j.value("sim_seconds", 0.0);
   r.push_back(sim_s > 0 ? fmt::format("{}", j.value("estimates", 0.0) / sim_s) : "");

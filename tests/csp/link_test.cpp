@@ -279,32 +279,8 @@ TEST_CASE("a burst larger than a pipelined link's window waits for the oldest to
   CHECK(taken == std::vector<Time>{kR, kR, kR + kT + kL, kR + 2 * kT + kL, kR + 3 * kT + kL, kR + 4 * kT + kL});
 }
 
-TEST_CASE("a pipelined link between threads is refused in one line") {
-  csp::Kernel k1, k2;
-  csp::Processor& a = k1.add_processor("A", csp::ProcessorKind::t800());
-  csp::Processor& b = k2.add_processor("B", csp::ProcessorKind::t800());
-  csp::LinkParams lp;
-  lp.mode = csp::LinkMode::pipelined;
-  csp::Link& link = k1.connect(a, 0, b, 0, lp);
-  csp::Channel<int> c("c", &link);
-  CHECK_THROWS_WITH_AS(c.set_kernels(&k1, &k2),
-                       "channel 'c' runs over pipelined link A:0-B:0 and joins processors run by different threads; a "
-                       "pipelined link works within one thread: valid: --clock virtual, --threads 1, or mode = "
-                       "\"synchronous\" on that link",
-                       std::invalid_argument);
-}
-
-TEST_CASE("a pipelined link between hosts is refused in one line") {
-  csp::Kernel k;
-  csp::Processor& a = k.add_processor("A", csp::ProcessorKind::t800());
-  csp::Processor& b = k.add_processor("B", csp::ProcessorKind::t800());
-  csp::LinkParams lp;
-  lp.mode = csp::LinkMode::pipelined;
-  csp::Link& link = k.connect(a, 0, b, 0, lp);
-  csp::Channel<int> c("c", &link);
-  CHECK_THROWS_WITH_AS(c.set_remote(nullptr, k, true), doctest::Contains("and joins processors on different hosts"),
-                       std::invalid_argument);
-}
+// (A pipelined link between threads and between hosts: tests/csp/threads_test.cpp and
+// tests/dds/remote_test.cpp.)
 
 TEST_CASE("poison on a pipelined link drops what was not taken and fails a writer waiting for room") {
   TwoT800 n;

@@ -4,6 +4,8 @@
 
 #include <doctest/doctest.h>
 
+#include <algorithm>
+#include <atomic>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -81,6 +83,95 @@ TEST_CASE("on the wall clock a channel between threads keeps its link's timing")
   CHECK(arrived - sent >= csp::milliseconds(3));
   CHECK(write_returned - sent >= csp::milliseconds(6));  // there and the acknowledgement back
   CHECK(link.messages(0) == 1);
+}
+
+TEST_CASE("on the wall clock a pipelined link between threads runs its writer ahead by its window, in order") {
+  Pair n;
+  csp::LinkParams lp;
+  lp.latency_ns = csp::milliseconds(5);
+  lp.mode = csp::LinkMode::pipelined;
+  lp.window = 4;
+  csp::Link& link = n.a.connect(n.pa, 0, n.pb, 0, lp);
+  csp::Channel<int> c("A->B", &link);
+  c.set_kernels(&n.a, &n.b);
+  constexpr int kN = 40;
+  std::atomic<int> written{0};
+  std::vector<int> got;
+  int most_ahead = 0;
+  csp::Time first_write = -1, last_write = 0, first_read = 0;
+  auto writer = [&]() -> Process {
+    for (int i = 0; i < kN; ++i) {
+      co_await c.out().write(i);
+      written.fetch_add(1);
+      if (first_write < 0) first_write = co_await csp::now();
+    }
+    last_write = co_await csp::now();
+  };
+  auto reader = [&]() -> Process {
+    for (int i = 0; i < kN; ++i) {
+      got.push_back(co_await c.in().read());
+      if (i == 0) first_read = co_await csp::now();
+      // The writer is never more than the window ahead of what was taken.
+      most_ahead = std::max(most_ahead, written.load() - (i + 1));
+    }
+  };
+  n.a.spawn(n.pa, writer().at(csp::Priority::high));
+  n.b.spawn(n.pb, reader().at(csp::Priority::high));
+  csp::KernelThreads threads({&n.a, &n.b});
+  threads.start(csp::from_seconds(20));
+  threads.join();
+  REQUIRE(got.size() == kN);
+  for (int i = 0; i < kN; ++i) CHECK(got[static_cast<std::size_t>(i)] == i);
+  CHECK(most_ahead <= 4);
+  // The first write returned when its message had left, not after the 5 ms there and back.
+  CHECK(first_write < first_read);
+  // Ten windows of four, each no sooner than a latency after the one before.
+  CHECK(last_write >= 9 * csp::milliseconds(5));
+  CHECK(link.busy_ns(1) == 0);  // no acknowledgement on the line
+  CHECK(n.a.live_processes() == 0);
+  CHECK(n.b.live_processes() == 0);
+}
+
+TEST_CASE("on the wall clock poison on a pipelined link between threads completes what left and fails a writer waiting for room") {
+  Pair n;
+  csp::LinkParams lp;
+  lp.latency_ns = csp::milliseconds(200);
+  lp.mode = csp::LinkMode::pipelined;
+  lp.window = 2;
+  csp::Link& link = n.a.connect(n.pa, 0, n.pb, 0, lp);
+  csp::Channel<int> c("A->B", &link);
+  c.set_kernels(&n.a, &n.b);
+  int written = 0;
+  bool writer_poisoned = false, reader_poisoned = false;
+  auto writer = [&]() -> Process {
+    try {
+      for (int i = 0; i < 3; ++i) {
+        co_await c.out().write(i);
+        ++written;
+      }
+    } catch (const csp::Poisoned&) {
+      writer_poisoned = true;
+    }
+  };
+  auto reader = [&]() -> Process {
+    co_await csp::sleep_until(csp::milliseconds(20));  // two on their way, the third waiting for room
+    c.in().poison();
+    try {
+      (void)co_await c.in().read();
+    } catch (const csp::Poisoned&) {
+      reader_poisoned = true;
+    }
+  };
+  n.a.spawn(n.pa, writer().at(csp::Priority::high));
+  n.b.spawn(n.pb, reader().at(csp::Priority::high));
+  csp::KernelThreads threads({&n.a, &n.b});
+  threads.start(csp::from_seconds(20));
+  threads.join();
+  CHECK(written == 2);
+  CHECK(writer_poisoned);
+  CHECK(reader_poisoned);
+  CHECK(n.a.live_processes() == 0);
+  CHECK(n.b.live_processes() == 0);
 }
 
 TEST_CASE("on the wall clock an ALT on one thread takes input from writers on others") {

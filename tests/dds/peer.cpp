@@ -4,7 +4,9 @@
 //   dds_peer CASE ROLE DOMAIN NETWORK
 //
 // CASE rtt is the benchmark (tools/bench-dds): 20,000 writes, each one's round trip;
-// CASE idle has nothing to do for 5 s (its run_cpu_fraction: a host that waits).
+// CASE idle has nothing to do for 5 s (its run_cpu_fraction: a host that waits);
+// CASE pipe runs the channel over a pipelined link (30 ms, window 8) between the two
+// hosts' processors: 100 writes, the writer ahead by up to the window.
 //
 // ROLE is w (host "writer", the first host) or r (host "reader"). The writer's process
 // writes std::uint64_t values on the channel, the reader's reads them, each as CASE
@@ -44,12 +46,13 @@ struct Result {
 
 Process writer(const std::string& c, csp::Out<std::uint64_t> out, Result& r) {
   try {
-    if (c == "order" || c == "burst" || c == "poison_r") {
-      const std::uint64_t n = c == "burst" ? 100'000 : c == "order" ? 1000 : 1'000'000;
+    if (c == "order" || c == "burst" || c == "poison_r" || c == "pipe") {
+      const std::uint64_t n = c == "burst" ? 100'000 : c == "order" ? 1000 : c == "pipe" ? 100 : 1'000'000;
       for (std::uint64_t i = 0; i < n; ++i) {
         co_await out.write(i);
         ++r.count;
       }
+      r.done_ns = co_await csp::now();
     } else if (c == "rtt") {
       r.round_trips.reserve(kRoundTrips);
       for (std::uint64_t i = 0; i < kRoundTrips; ++i) {
@@ -112,7 +115,8 @@ Process reader(const std::string& c, csp::In<std::uint64_t> in, Result& r) {
         const std::uint64_t v = co_await in.read();
         r.in_order = r.in_order && v == r.count++;
         if ((c == "order" && r.count == 1000) || (c == "burst" && r.count == 100'000) ||
-            (c == "rtt" && r.count == kRoundTrips)) {
+            (c == "rtt" && r.count == kRoundTrips) || (c == "pipe" && r.count == 100)) {
+          r.done_ns = co_await csp::now();
           break;
         }
       }
@@ -142,8 +146,20 @@ int main(int argc, char** argv) {
     cfg.fingerprint = "0123456789abcdef";
     // The host goes first when this ends: its listeners post into the channel.
     csp::Kernel k(1);
-    csp::Processor& cpu = k.add_processor(writes ? "W" : "R");
-    csp::Channel<std::uint64_t> ch("writer->reader");
+    // Case pipe: both hosts have both processors and the link between them (a link's
+    // model needs both ends); each runs only its own.
+    csp::Processor& w_cpu = k.add_processor("W");
+    csp::Processor& r_cpu = k.add_processor("R");
+    csp::Processor& cpu = writes ? w_cpu : r_cpu;
+    csp::Link* link = nullptr;
+    if (c == "pipe") {
+      csp::LinkParams lp;
+      lp.latency_ns = csp::milliseconds(30);
+      lp.mode = csp::LinkMode::pipelined;
+      lp.window = 8;
+      link = &k.connect(w_cpu, 0, r_cpu, 0, lp);
+    }
+    csp::Channel<std::uint64_t> ch("writer->reader", link);
     csp::RealtimeClock clock(csp::microseconds(500));
     k.set_clock(&clock);
     csp::dds::Host host(cfg);

@@ -97,6 +97,19 @@ TEST_CASE("between OS processes 100,000 messages cross with none lost or repeate
   CHECK(r.num("in_order") == 1);
 }
 
+TEST_CASE("between OS processes a pipelined link runs its writer ahead by its window, every value in order") {
+  auto [w, r] = run_pair("pipe", 208);
+  CHECK(w.num("count") == 100);
+  CHECK(r.num("count") == 100);
+  CHECK(r.num("in_order") == 1);
+  // 100 writes, 8 in flight, each taken no sooner than 30 ms after it was sent: the
+  // writer cannot finish before 11 windows' latencies, and synchronously (a round trip
+  // each, 6 s) it would take far longer than this bound.
+  CHECK(w.num("done_ms") >= 11 * 30);
+  CHECK(w.num("done_ms") < 3000);
+  CHECK(r.num("done_ms") >= w.num("done_ms"));
+}
+
 TEST_CASE("between OS processes the clocks agree within 50 us on one machine") {
   auto [w, r] = run_pair("order", 207);
   CHECK(std::abs(r.num("clock_offset_us")) < 50);

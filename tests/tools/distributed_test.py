@@ -84,6 +84,25 @@ def case_juggles():
         fail(f"transport latency per crossing: {crossings}")
 
 
+def case_pipelined():
+    """A latency experiment across hosts: both camera links to 00 (vision host to control
+    host) as a pure delay of 30 ms (pipelined): the juggler still juggles, and its estimates
+    keep their rate (synchronously a 30 ms link would carry about 16 a second, issue 12)."""
+    out = os.path.join(WORK, "pipelined.json")
+    sets = []
+    for link in ("00:0-20:0", "00:1-30:0"):
+        sets += ["--set", f"link[{link}].mode=pipelined", "--set", f"link[{link}].latency_us=30000"]
+    st, so, se = run([PATCHPANEL, "launch", hosts_file(), "--duration", "10", "--summary-json", out] + sets, timeout=60)
+    if st != 0:
+        return fail(f"launch --set: exit {st}: {se.strip()}")
+    d = load(out)
+    if d.get("drops") != 0 or d.get("impacts", 0) < 10:
+        fail(f"pipelined across hosts: {d.get('impacts')} impacts, {d.get('drops')} drops")
+    rate = d.get("estimates", 0) / max(d.get("sim_seconds", 1), 1e-9)
+    if rate < 50:
+        fail(f"pipelined across hosts: {rate:.1f} estimates per second (60 expected)")
+
+
 def kill_mid_run(victim, survivors):
     """launch, kill -9 one host 4 s in (2 s after the start): every survivor writes its summary with the lost
     host, the arm's actuators go torque-off within the lease + 20 ms, launch exits 3."""
