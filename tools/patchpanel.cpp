@@ -144,7 +144,7 @@ int main(int argc, char** argv) {
                     "an axis, PATH=VALUES: FROM:TO:STEP (inclusive; down if FROM > TO), a list 1,2,5 or one value (a constant); PATH as for "
                     "`run --set` (link[00:0-20:0].latency_us, processor[00].mips, process[mirror].kappa0, scenario.KEY); "
                     "repeatable: a grid");
-  sweep->add_flag("--zip", so.zip, "pair the axes value by value instead of making a grid (equal lengths)");
+  sweep->add_flag("--zip", so.zip, "pair the --set axes value by value instead of making a grid (equal lengths); --predictor on,off stays a grid axis over the pairs");
   sweep->add_option("--predictor", so.predictor, "on, off, or on,off (an axis)")->capture_default_str();
   sweep->add_option("--seeds", so.seeds, "runs per point, with seeds --seed, --seed + 1, ...")
       ->check(tools::integer_in(1, 100000))
@@ -158,11 +158,11 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   sweep->add_option("--shard", so.shard, "K/N: only every N-th run from the K-th (1 ≤ K ≤ N), to spread one sweep over "
                                          "machines; join the parts with `sweep merge`");
-  sweep->add_option("--out", so.out, "directory of the results: runs.csv, points.csv, plots/, report.md");
+  sweep->add_option("--out", so.out, "directory of the results (required): sweep.json, runs.csv, runs/, points.csv, plots/, report.md");
   sweep->add_flag("--resume", so.resume, "go on with the sweep in --out: skip the runs already in its runs.csv");
   sweep->add_flag("--critical", so.critical,
-                  "bisect the FROM:TO:STEP axis for the smallest value at which under half the runs succeed (no drop), "
-                  "to its step, for every combination of the other axes");
+                  "bisect the FROM:TO:STEP axis (or --zip group) for the first value along it at which under half the runs "
+                  "succeed (no drop), to its step, for every combination of the other axes; writes critical.csv");
   sweep->add_flag("--quiet", sweep_quiet, "no progress line");
   std::vector<std::string> merge_dirs;
   std::string merge_out;
