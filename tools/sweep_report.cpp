@@ -280,7 +280,7 @@ std::string report(const std::string& out, const Plan& plan, const Table& runs, 
   for (const Axis& a : plan.axes) md += fmt::format("- axis `{}`: {}\n", a.path, fmt::join(a.values, ", "));
   for (const Axis& a : plan.constants) md += fmt::format("- constant `{}` = {}\n", a.path, a.values.front());
   if (plan.zip) md += "- the --set axes are paired (--zip), value by value\n";
-  md += "\nA run succeeds when it has no drop. One run again, exactly (its row of runs.csv):\n\n```sh\npatchpanel run " +
+  md += "\nA run succeeds when it has no drop. Run 0 again, exactly as the sweep made it (row 0 of runs.csv):\n\n```sh\npatchpanel run " +
         plan.topology;
   {
     bool off = false;
