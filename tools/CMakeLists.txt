@@ -8,7 +8,10 @@ add_executable(patchpanel patchpanel.cpp juggle.cpp distributed.cpp host_record.
 target_link_libraries(patchpanel PRIVATE demos nodes CLI11::CLI11 nlohmann_json::nlohmann_json PNG::PNG)
 # Distribution (node, launch) when Cyclone DDS was found (csp/dds); without it they say so.
 if(TARGET csp_dds)
-  target_link_libraries(patchpanel PRIVATE csp_dds)
+  # `patchpanel certs` (DDS Security's credentials) with OpenSSL's C API (libssl-dev).
+  find_package(OpenSSL REQUIRED)
+  target_sources(patchpanel PRIVATE certs.cpp)
+  target_link_libraries(patchpanel PRIVATE csp_dds OpenSSL::Crypto)
 endif()
 
 if(benchmark_FOUND)

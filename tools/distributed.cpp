@@ -17,6 +17,7 @@
 #include <mutex>
 #include <thread>
 
+#include "certs.hpp"
 #include "host_record.hpp"
 #include "juggle.hpp"
 #include "nodes/juggler.hpp"
@@ -53,7 +54,8 @@ struct Distribution::Dds {
 struct Distribution::Dds {};
 #endif
 
-Distribution::Distribution(topology::Topology& t, const DistributedOptions& o) : topo_(&t), host_(o.host), wait_s_(o.wait_s) {
+Distribution::Distribution(topology::Topology& t, const DistributedOptions& o)
+    : topo_(&t), host_(o.host), wait_s_(o.wait_s), security_dir_(o.security_dir.empty() ? t.security_dir : o.security_dir) {
   if (t.hosts.empty()) {
     throw UsageError(fmt::format("--host {}: {} declares no hosts ([[host]]): it runs in one process (patchpanel run)",
                                  topology::shown(o.host), topology::shown(t.file)));
@@ -87,9 +89,9 @@ bool Distribution::local(const std::string& processor) const {
 void Distribution::join() {
   dds_ = std::make_unique<Dds>();
   csp::dds::HostConfig c;
-  // The partition: the network's name (DDS partitions take '*' and '?' as wildcards).
-  c.network = "patchpanel:" + topo_->name;
-  std::replace_if(c.network.begin(), c.network.end(), [](char ch) { return ch == '*' || ch == '?'; }, '_');
+  c.network = dds_partition(*topo_);
+  // Secured: this host's files in the directory; checked when the participant is made.
+  if (!security_dir_.empty()) c.security = csp::dds::credentials_in(security_dir_, host_);
   for (std::size_t i = 0; i < topo_->hosts.size(); ++i) {
     const auto& h = topo_->hosts[i];
     c.hosts.push_back(h.name);
@@ -113,6 +115,7 @@ void Distribution::join() {
     }
     if (d->on_stop) d->on_stop(peer);
   };
+  d->host->on_refused = [h = host_](const std::string& line) { fmt::print(stderr, "patchpanel: host '{}': {}\n", h, line); };
   d->host->on_lost = [d](const std::string& peer) {
     {
       const std::lock_guard lock(d->mutex);

@@ -29,6 +29,7 @@ struct DistributedOptions {
   std::string host;                    // this node's host
   std::vector<std::string> addresses;  // --address HOST=ADDRESS
   double wait_s = 10;                  // --wait: the start's timeout
+  std::string security_dir;            // --security: credentials (`patchpanel certs`); "": the file's [security]
 };
 
 /// This host's DDS participant and its share of the network.
@@ -79,6 +80,7 @@ class Distribution {
   topology::Topology* topo_;
   std::string host_;
   double wait_s_;
+  std::string security_dir_;  // "": unsecured
   topology::HostShare share_;
   std::int64_t epoch_unix_ns_ = 0;
   bool said_bye_ = false;

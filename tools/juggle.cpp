@@ -88,7 +88,7 @@ int run(const RunOptions& o) {
   const bool distributed = !o.host.empty();
   if (distributed && !realtime) throw UsageError("node: a distributed run is on the wall clock (--clock realtime)");
   std::unique_ptr<Distribution> dist;
-  if (distributed) dist = std::make_unique<Distribution>(topo, DistributedOptions{o.host, o.addresses, o.wait_s});
+  if (distributed) dist = std::make_unique<Distribution>(topo, DistributedOptions{o.host, o.addresses, o.wait_s, o.security_dir});
   auto here = [&](const topology::ProcessorSpec& p) { return !dist || dist->local(p.id); };
   const std::size_t n_here = static_cast<std::size_t>(std::count_if(topo.processors.begin(), topo.processors.end(), here));
   const std::size_t n_kernels = realtime ? (o.threads == 0 ? n_here : std::min<std::size_t>(o.threads, n_here)) : 1;

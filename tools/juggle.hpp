@@ -33,6 +33,7 @@ struct RunOptions {
   std::string host;                    // "": the whole network in this process
   std::vector<std::string> addresses;  // --address HOST=ADDRESS
   double wait_s = 10;                  // the start's timeout
+  std::string security_dir;            // --security DIR (over the file's [security]); "": the file's
   bool keep_log = false;               // keep the log's streams in the record without writing a log
   bool progress = true;
   bool predictor_off = false;

@@ -11,6 +11,9 @@
 
 #include "commstime.hpp"
 #include "distributed.hpp"
+#ifdef PATCHPANEL_HAVE_DDS
+#include "certs.hpp"
+#endif
 #include "juggle.hpp"
 #include "options.hpp"
 #include "topology/topology.hpp"
@@ -103,6 +106,7 @@ int main(int argc, char** argv) {
   node->add_option("--log", no.log_path, "write the CSV log (the host of the plant and the logger only)");
   node->add_option("--figure", no.figure_path, "write Figure 2 as PNG (the plant's host only)")->check(tools::ending_in(".png", "PNG"));
   node->add_flag("--no-predictor", no.predictor_off, "switch the predictor off (give it on every host)");
+  node->add_option("--security", no.security_dir, "DDS Security: the credentials' directory (patchpanel certs), over the file's [security]");
   node->add_flag("--record-log", no.keep_log, "keep the log's streams in the record (for `merge --log`)");
   bool node_quiet = false;
   node->add_flag("--quiet", node_quiet, "no progress line");
@@ -125,6 +129,19 @@ int main(int argc, char** argv) {
   launch->add_option("--figure", lo.figure_path, "write Figure 2 as PNG")->check(tools::ending_in(".png", "PNG"));
   launch->add_flag("--no-predictor", launch_no_predictor, "switch the predictor off");
   launch->add_flag("--quiet", launch_quiet, "no progress line");
+  std::string launch_security;
+  launch->add_option("--security", launch_security, "DDS Security: the credentials' directory (patchpanel certs), over the file's [security]");
+
+  // `certs`: the DDS Security credentials of a distributed network (tools/certs.hpp).
+  std::string certs_topology, certs_out, certs_key = "ec";
+  int certs_days = 365;
+  auto* certs = app.add_subcommand("certs", "make a distributed network's DDS Security credentials from its topology");
+  certs->add_option("topology", certs_topology, "topology file with [[host]] tables")->required()->check(CLI::ExistingFile);
+  certs->add_option("--out", certs_out, "the directory to write (its CAs are kept if there)")->required();
+  certs->add_option("--days", certs_days, "days the hosts' certificates and permissions are valid (the CAs: ten times)")
+      ->check(CLI::Range(1, 36500))
+      ->capture_default_str();
+  certs->add_option("--key", certs_key, "key type: ec (P-256) or rsa (2048 bits)")->check(CLI::IsMember({"ec", "rsa"}))->capture_default_str();
 
   std::string topo_path, dot_path;
   auto* topo = app.add_subcommand("topo", "validate a topology file and print its summary");
@@ -165,9 +182,17 @@ int main(int argc, char** argv) {
                         fmt::format("{}", launch_wait)};
         if (launch_no_predictor) lo.node_args.push_back("--no-predictor");
         if (!lo.log_path.empty()) lo.node_args.push_back("--record-log");
+        if (!launch_security.empty()) lo.node_args.insert(lo.node_args.end(), {"--security", launch_security});
         return tools::launch(lo);
       }
       if (*merge) return tools::merge(mo);
+      if (*certs) {
+#ifdef PATCHPANEL_HAVE_DDS
+        return tools::certs({certs_topology, certs_out, certs_days, certs_key});
+#else
+        throw tools::UsageError("certs: this patchpanel was built without Cyclone DDS (install cyclonedds-dev and cyclonedds-tools, then rebuild)");
+#endif
+      }
       if (*ct) {
         if (!trace.empty()) tools::check_writable(trace, "--trace");  // before the ring runs
         const auto r = demos::run_commstime(loops, par_delta ? demos::Delta::par : demos::Delta::seq, trace);

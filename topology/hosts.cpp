@@ -2,6 +2,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <filesystem>
 #include <set>
 
 #include "topology/reading.hpp"
@@ -96,6 +97,31 @@ std::vector<HostSpec> hosts(toml::table& root, const Topology& t) {
     out.push_back(s);
   }
   return out;
+}
+
+// [security] dir = "secrets/": the credentials' directory (`patchpanel certs`), a path
+// from the file's own directory unless absolute. Only a file with hosts has a network
+// to secure.
+std::string security(toml::table& root, const Topology& t) {
+  const toml::table* s = root["security"].as_table();
+  if (!s) return "";
+  const std::string& file = t.file;
+  check_keys(*s, {"dir"}, file, "[security]");
+  if (t.hosts.empty()) {
+    throw Error(where(file, s->source()), "[security] in a file without [[host]] tables: a network in one process has "
+                                          "nothing to secure; valid: add [[host]] tables, or remove [security]");
+  }
+  if (!s->get("dir")) {
+    throw Error(where(file, s->source()), "security: no 'dir'; expected the directory `patchpanel certs` made, like "
+                                          "dir = \"secrets/\"");
+  }
+  const std::string dir = text(*s, "dir", file, "security", "");
+  if (dir.empty()) {
+    throw Error(where(file, s->get("dir")->source()), "security: 'dir' is empty; expected the directory `patchpanel certs` "
+                                                      "made, like dir = \"secrets/\"");
+  }
+  const std::filesystem::path p(dir);
+  return p.is_absolute() ? dir : (std::filesystem::path(file).parent_path() / p).string();
 }
 
 void set_addresses(Topology& t, const std::vector<std::string>& assignments) {

@@ -36,6 +36,8 @@ std::optional<long> digits(std::string_view s, std::size_t max_digits);
 
 /// The [[host]] tables, each checked (hosts.cpp).
 std::vector<HostSpec> hosts(toml::table& root, const Topology& t);
+/// The [security] table's directory, relative to the file's; "" without the table.
+std::string security(toml::table& root, const Topology& t);
 /// Two hosts whose Cyclone participants would take the same ports, as a message.
 std::optional<std::string> port_clash(const Topology& t);
 

@@ -202,16 +202,16 @@ Topology parse(const std::string& source, const std::string& file, const Registr
   Topology t;
   t.file = file;
   for (const auto& [key, node] : root) {
-    static const std::set<std::string> known = {"network", "kind", "processor", "link", "process", "channel", "scenario", "host"};
+    static const std::set<std::string> known = {"network", "kind", "processor", "link", "process", "channel", "scenario", "host", "security"};
     if (key.str() == "hosts") {
       throw Error(where(file, key.source()), "a [hosts] table is no longer read; give each host a [[host]] table with its name "
                                              "(and address, interface, participant)");
     }
     if (!known.count(std::string(key.str()))) {
-      throw Error(where(file, key.source()), fmt::format("unknown section '{}'; valid: channel, host, kind, link, network, process, processor, scenario", shown(key.str())));
+      throw Error(where(file, key.source()), fmt::format("unknown section '{}'; valid: channel, host, kind, link, network, process, processor, scenario, security", shown(key.str())));
     }
   }
-  for (const char* key : {"network", "scenario"}) {
+  for (const char* key : {"network", "scenario", "security"}) {
     const toml::node* n = root.get(key);
     if (n && !n->is_table()) throw Error(where(file, n->source()), fmt::format("'{}' must be a table ([{}])", key, key));
   }
@@ -239,6 +239,7 @@ Topology parse(const std::string& source, const std::string& file, const Registr
   // Hosts: none is one host, "local", which every processor is on.
   t.hosts = hosts(root, t);
   if (const auto clash = port_clash(t)) throw Error(t.hosts.back().where, *clash);
+  t.security_dir = security(root, t);
   std::vector<std::string> host_names;
   for (const HostSpec& h : t.hosts) host_names.push_back(h.name);
   const std::vector<std::string> one_host = {kLocalHost};

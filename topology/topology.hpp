@@ -191,6 +191,7 @@ struct Topology {
   int domain = 0;      // Cyclone DDS domain id, 0 to kMaxDomain
   int lease_ms = 50;   // each host's liveliness lease, 1 to 60000 ms
   std::vector<HostSpec> hosts;  // empty: one host, kLocalHost
+  std::string security_dir;     // [security] dir, as a path from here; "": unsecured (csp/dds/security.hpp)
   std::vector<KindSpec> kinds;  // declared in the file, beside the built-in t800 and host
   std::vector<ProcessorSpec> processors;
   std::vector<LinkSpec> links;

@@ -104,6 +104,9 @@ struct ReaderContext {
   std::size_t peer;
 };
 
+// A secured participant's property: "file:" and an absolute path, as the plugins read it.
+void set_prop(dds_qos_t* q, const char* name, const std::string& value) { dds_qset_prop(q, name, value.c_str()); }
+
 }  // namespace
 
 struct Host::Impl {
@@ -171,6 +174,19 @@ struct Host::Impl {
   void liveliness(std::size_t peer, const dds_liveliness_changed_status_t& st);
   std::function<void(const std::string&)>* on_stop = nullptr;
   std::function<void(const std::string&)>* on_lost = nullptr;
+  std::function<void(const std::string&)>* on_refused = nullptr;
+  std::mutex refused_mutex;
+  std::set<std::string> refused;  // the participants reported (GUID prefix), under refused_mutex
+  bool log_sink = false;          // Cyclone's log comes to log() (secured hosts)
+  void log(const dds_log_data_t& d);
+  // The entity `e`, or a refusal; one that security forbids names the permissions.
+  dds_entity_t allowed(dds_entity_t e, const std::string& what, const std::string& topic, const char* verb) {
+    if (e == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY && config.security) {
+      throw std::runtime_error(fmt::format("access denied: its permissions ({}) do not allow it to {} topic '{}'",
+                                           config.security->permissions, verb, topic));
+    }
+    return check(e, what);
+  }
 };
 
 namespace {
@@ -205,7 +221,34 @@ void on_liveliness(dds_entity_t reader, const dds_liveliness_changed_status_t st
   ctx->host->liveliness(ctx->peer, st);
 }
 
+// Cyclone's log of a secured host: a participant refused in the handshake is reported
+// once in one line (Cyclone repeats the handshake, and says it in several lines);
+// anything else goes to stderr as Cyclone would have written it.
+void log_sink(void* arg, const dds_log_data_t* d) { static_cast<Host::Impl*>(arg)->log(*d); }
+
 }  // namespace
+
+void Host::Impl::log(const dds_log_data_t& d) {
+  const std::string msg(d.message, d.size);
+  const bool refusal = msg.find("andshake") != std::string::npos || msg.find("remote identity") != std::string::npos;
+  if (!refusal) {
+    std::fwrite(msg.data(), 1, msg.size(), stderr);
+    return;
+  }
+  // The remote participant: "rguid=<prefix>:..." or "--> <prefix>:..."; else the text.
+  std::string who = msg;
+  if (const auto at = msg.find("rguid="); at != std::string::npos) who = msg.substr(at + 6, msg.find(':', at) - at - 6);
+  std::string line = msg.substr(d.hdrsize < msg.size() ? d.hdrsize : 0);
+  while (!line.empty() && (line.back() == '\n' || line.back() == ' ')) line.pop_back();
+  {
+    const std::lock_guard lock(refused_mutex);
+    if (!refused.insert(who).second) return;
+  }
+  if (on_refused && *on_refused) {
+    (*on_refused)(fmt::format("refused a participant that failed authentication (not of this network's identity CA, "
+                              "or its certificate is invalid); Cyclone DDS: {}", line));
+  }
+}
 
 void Host::Impl::receive(std::size_t peer, const patchpanel_Frame& f) {
   const std::span<const std::uint8_t> payload(f.payload._buffer, f.payload._length);
@@ -307,6 +350,7 @@ Host::Host(HostConfig c) : impl_(std::make_unique<Impl>()), config_(std::move(c)
   m.config = config_;
   m.on_stop = &on_stop;
   m.on_lost = &on_lost;
+  m.on_refused = &on_refused;
   const std::size_t n = config_.hosts.size();
   m.peers.resize(n);
   m.writers.assign(n, 0);
@@ -319,9 +363,39 @@ void Host::open() {
   const std::string xml = cyclone_config(config_);
   m.domain = check(dds_create_domain(static_cast<dds_domainid_t>(config_.domain), xml.c_str()),
                    fmt::format("creating domain {} on {}", config_.domain, config_.addresses[config_.self]));
-  m.participant = check(dds_create_participant(static_cast<dds_domainid_t>(config_.domain), nullptr, nullptr),
-                        "creating the participant");
-  dds_qos_t* qos = dds_create_qos();
+  dds_qos_t* pqos = nullptr;
+  if (config_.security) {
+    Security s = *config_.security;
+    if (s.plugins.empty()) s.plugins = find_plugins();
+    check_credentials(s);
+    m.config.security = s;
+    pqos = dds_create_qos();
+    const std::string dir = s.plugins + "/";
+    set_prop(pqos, "dds.sec.auth.library.path", dir + "libdds_security_auth.so");
+    set_prop(pqos, "dds.sec.auth.library.init", "init_authentication");
+    set_prop(pqos, "dds.sec.auth.library.finalize", "finalize_authentication");
+    set_prop(pqos, "dds.sec.crypto.library.path", dir + "libdds_security_crypto.so");
+    set_prop(pqos, "dds.sec.crypto.library.init", "init_crypto");
+    set_prop(pqos, "dds.sec.crypto.library.finalize", "finalize_crypto");
+    set_prop(pqos, "dds.sec.access.library.path", dir + "libdds_security_ac.so");
+    set_prop(pqos, "dds.sec.access.library.init", "init_access_control");
+    set_prop(pqos, "dds.sec.access.library.finalize", "finalize_access_control");
+    set_prop(pqos, "dds.sec.auth.identity_ca", "file:" + s.identity_ca);
+    set_prop(pqos, "dds.sec.auth.identity_certificate", "file:" + s.certificate);
+    set_prop(pqos, "dds.sec.auth.private_key", "file:" + s.private_key);
+    set_prop(pqos, "dds.sec.access.permissions_ca", "file:" + s.permissions_ca);
+    set_prop(pqos, "dds.sec.access.governance", "file:" + s.governance);
+    set_prop(pqos, "dds.sec.access.permissions", "file:" + s.permissions);
+    dds_set_log_sink(log_sink, &m);
+    m.log_sink = true;
+  }
+  m.participant = dds_create_participant(static_cast<dds_domainid_t>(config_.domain), pqos, nullptr);
+  if (pqos) dds_delete_qos(pqos);
+  // Never an unsecured participant in place of a secured one: a refusal ends the host.
+  check(m.participant, config_.security ? "creating the secured participant (the plugins refused the credentials)"
+                                        : "creating the participant");
+  const std::unique_ptr<dds_qos_t, void (*)(dds_qos_t*)> qos_owner(dds_create_qos(), dds_delete_qos);
+  dds_qos_t* qos = qos_owner.get();
   dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_SECS(10));
   dds_qset_history(qos, DDS_HISTORY_KEEP_ALL, 0);
   dds_qset_durability(qos, DDS_DURABILITY_VOLATILE);
@@ -331,25 +405,27 @@ void Host::open() {
   for (std::size_t p = 0; p < n; ++p) {
     if (p == config_.self) continue;
     const std::string& peer = config_.hosts[p];
-    const dds_entity_t out = check(dds_create_topic(m.participant, &patchpanel_Frame_desc, topic_name(self, peer).c_str(), nullptr, nullptr),
-                                   "creating topic " + topic_name(self, peer));
-    const dds_entity_t in = check(dds_create_topic(m.participant, &patchpanel_Frame_desc, topic_name(peer, self).c_str(), nullptr, nullptr),
-                                  "creating topic " + topic_name(peer, self));
-    m.writers[p] = check(dds_create_writer(m.participant, out, qos, nullptr), "creating a writer to " + peer);
+    const std::string out_name = topic_name(self, peer), in_name = topic_name(peer, self);
+    const dds_entity_t out = m.allowed(dds_create_topic(m.participant, &patchpanel_Frame_desc, out_name.c_str(), nullptr, nullptr),
+                                       "creating topic " + out_name, out_name, "publish on");
+    const dds_entity_t in = m.allowed(dds_create_topic(m.participant, &patchpanel_Frame_desc, in_name.c_str(), nullptr, nullptr),
+                                      "creating topic " + in_name, in_name, "subscribe to");
+    m.writers[p] = m.allowed(dds_create_writer(m.participant, out, qos, nullptr), "creating a writer to " + peer, out_name, "publish on");
     m.contexts.push_back(std::make_unique<ReaderContext>(ReaderContext{&m, p}));
     dds_listener_t* l = dds_create_listener(m.contexts.back().get());
     dds_lset_data_available(l, on_data);
     dds_lset_liveliness_changed(l, on_liveliness);
     g_handover.fetch_add(1, std::memory_order_release);
-    m.readers[p] = check(dds_create_reader(m.participant, in, qos, l), "creating a reader from " + peer);
+    const dds_entity_t reader = dds_create_reader(m.participant, in, qos, l);
     dds_delete_listener(l);
+    m.readers[p] = m.allowed(reader, "creating a reader from " + peer, in_name, "subscribe to");
   }
-  dds_delete_qos(qos);
 }
 
 Host::~Host() {
   // Deleting the domain deletes everything in it; the listeners stop first.
   if (impl_->domain > 0) dds_delete(impl_->domain);
+  if (impl_->log_sink) dds_set_log_sink(nullptr, nullptr);
   (void)g_handover.load(std::memory_order_acquire);
 }
 

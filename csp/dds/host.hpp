@@ -24,11 +24,13 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "csp/channel.hpp"
+#include "csp/dds/security.hpp"
 #include "csp/remote.hpp"
 
 namespace csp::dds {
@@ -44,6 +46,7 @@ struct HostConfig {
   int domain = 0;
   Time lease_ns = milliseconds(50);
   std::string fingerprint;             // the topology's (topology::fingerprint)
+  std::optional<Security> security;    // DDS Security (csp/dds/security.hpp); none: unsecured
 };
 
 /// Bad start: a peer missing, or running another topology. One line.
@@ -82,6 +85,8 @@ class Host {
   Remote* connect(std::uint32_t id, std::size_t peer, ChannelCore& ch);
   /// Creates the domain, the participant and every topic, reader and writer; throws
   /// std::runtime_error in one line if Cyclone refuses. After connect(), before start().
+  /// Secured: the credentials are checked first (SecurityError naming the file), and a
+  /// topic the permissions do not allow is refused as "access denied" naming it.
   void open();
 
   /// Waits (at most `wait`) for every peer: matched, the same fingerprint, clocks
@@ -99,6 +104,10 @@ class Host {
   /// Called from Cyclone's threads: a peer asked to stop; a peer was lost (its lease
   /// ran out without a BYE). Set before start().
   std::function<void(const std::string& peer)> on_stop, on_lost;
+  /// Called from Cyclone's threads, secured only: a participant failed authentication
+  /// (another CA, an expired or forged certificate) and was refused; one line, once per
+  /// participant. Set before open().
+  std::function<void(const std::string& line)> on_refused;
 
   const HostConfig& config() const { return config_; }
   /// Every peer's clock against this one, from start().

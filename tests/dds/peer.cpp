@@ -4,7 +4,14 @@
 //   dds_peer CASE ROLE DOMAIN NETWORK
 //
 // CASE rtt is the benchmark (tools/bench-dds): 20,000 writes, each one's round trip;
-// CASE idle has nothing to do for 5 s (its run_cpu_fraction: a host that waits).
+// CASE idle has nothing to do for 5 s (its run_cpu_fraction: a host that waits);
+// CASE pattern writes kPattern 2,000 times, 1 ms apart (the wire test of issue 14 looks
+// for its bytes in a capture).
+//
+// Environment: DDS_PEER_SECURITY=DIR secures both hosts with the credentials of
+// `patchpanel certs` for a file whose hosts are "writer" and "reader" (NETWORK is then
+// its partition, "patchpanel:NAME"); DDS_PEER_ADDRESSES=W,R puts them at those IPv4
+// addresses (default 127.0.0.1 both).
 //
 // ROLE is w (host "writer", the first host) or r (host "reader"). The writer's process
 // writes std::uint64_t values on the channel, the reader's reads them, each as CASE
@@ -32,6 +39,9 @@ using csp::Time;
 namespace {
 
 constexpr std::uint64_t kRoundTrips = 20'000;
+// The bytes "PPSECRET" as a little-endian value (the codec copies it as it is in memory).
+constexpr std::uint64_t kPattern = 0x5445524345535050;
+constexpr std::uint64_t kPatterns = 2000;
 
 struct Result {
   std::vector<Time> round_trips;  // rtt: each write's time
@@ -63,6 +73,12 @@ Process writer(const std::string& c, csp::Out<std::uint64_t> out, Result& r) {
       co_await csp::sleep_until(csp::from_seconds(5));
       co_await out.write(1);
       ++r.count;
+    } else if (c == "pattern") {
+      for (std::uint64_t i = 0; i < kPatterns; ++i) {
+        co_await csp::sleep_until(co_await csp::now() + csp::milliseconds(1));
+        co_await out.write(kPattern);
+        ++r.count;
+      }
     } else if (c == "sync") {
       co_await out.write(42);
       ++r.count;
@@ -110,8 +126,10 @@ Process reader(const std::string& c, csp::In<std::uint64_t> in, Result& r) {
     } else {
       for (;;) {
         const std::uint64_t v = co_await in.read();
-        r.in_order = r.in_order && v == r.count++;
-        if ((c == "order" && r.count == 1000) || (c == "burst" && r.count == 100'000) ||
+        const std::uint64_t expected = c == "pattern" ? kPattern : r.count;
+        r.in_order = r.in_order && v == expected;
+        ++r.count;
+        if ((c == "order" && r.count == 1000) || (c == "burst" && r.count == 100'000) || (c == "pattern" && r.count == kPatterns) ||
             (c == "rtt" && r.count == kRoundTrips)) {
           break;
         }
@@ -140,6 +158,11 @@ int main(int argc, char** argv) {
     cfg.self = writes ? 0 : 1;
     cfg.domain = std::stoi(argv[3]);
     cfg.fingerprint = "0123456789abcdef";
+    if (const char* a = std::getenv("DDS_PEER_ADDRESSES")) {
+      const std::string s = a;
+      cfg.addresses = {s.substr(0, s.find(',')), s.substr(s.find(',') + 1)};
+    }
+    if (const char* dir = std::getenv("DDS_PEER_SECURITY")) cfg.security = csp::dds::credentials_in(dir, cfg.hosts[cfg.self]);
     // The host goes first when this ends: its listeners post into the channel.
     csp::Kernel k(1);
     csp::Processor& cpu = k.add_processor(writes ? "W" : "R");

@@ -1,0 +1,186 @@
+// csp/dds/security.cpp: a host's credentials checked with OpenSSL; the plugins found.
+#include "csp/dds/security.hpp"
+
+#include <dds/dds.h>
+#include <dlfcn.h>
+#include <fmt/format.h>
+#include <openssl/err.h>
+#include <openssl/pem.h>
+#include <openssl/pkcs7.h>
+#include <openssl/x509.h>
+#include <openssl/x509_vfy.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <memory>
+#include <vector>
+
+namespace csp::dds {
+
+namespace {
+
+template <class T, void (*Free)(T*)>
+struct Deleter {
+  void operator()(T* p) const { Free(p); }
+};
+using Bio = std::unique_ptr<BIO, Deleter<BIO, BIO_free_all>>;
+using Cert = std::unique_ptr<X509, Deleter<X509, X509_free>>;
+using Key = std::unique_ptr<EVP_PKEY, Deleter<EVP_PKEY, EVP_PKEY_free>>;
+using Store = std::unique_ptr<X509_STORE, Deleter<X509_STORE, X509_STORE_free>>;
+using StoreCtx = std::unique_ptr<X509_STORE_CTX, Deleter<X509_STORE_CTX, X509_STORE_CTX_free>>;
+using Pkcs7 = std::unique_ptr<PKCS7, Deleter<PKCS7, PKCS7_free>>;
+
+// OpenSSL's last error, in its own words ("" when it left none).
+std::string openssl_error() {
+  const unsigned long e = ERR_get_error();
+  ERR_clear_error();
+  if (e == 0) return "";
+  char buf[256];
+  ERR_error_string_n(e, buf, sizeof buf);
+  return buf;
+}
+
+[[noreturn]] void refuse(const std::string& file, const std::string& why) {
+  throw SecurityError(fmt::format("security: {}: {}", file, why));
+}
+
+// The file opened for reading, or a refusal naming it and the system's reason.
+Bio open(const std::string& file, const std::string& what) {
+  std::FILE* f = std::fopen(file.c_str(), "rb");
+  if (!f) refuse(file, fmt::format("cannot read the {}: {}", what, std::strerror(errno)));
+  std::fclose(f);
+  Bio b(BIO_new_file(file.c_str(), "rb"));
+  if (!b) refuse(file, fmt::format("cannot read the {}: {}", what, openssl_error()));
+  return b;
+}
+
+Cert certificate(const std::string& file, const std::string& what) {
+  Bio b = open(file, what);
+  Cert c(PEM_read_bio_X509(b.get(), nullptr, nullptr, nullptr));
+  if (!c) refuse(file, fmt::format("not a PEM certificate ({})", what));
+  return c;
+}
+
+std::string when(const ASN1_TIME* t) {
+  Bio b(BIO_new(BIO_s_mem()));
+  ASN1_TIME_print(b.get(), t);
+  char* p = nullptr;
+  const long n = BIO_get_mem_data(b.get(), &p);
+  return std::string(p, static_cast<std::size_t>(n));
+}
+
+// `cert` verified against `ca` alone, now; the refusal names `file` and OpenSSL's reason.
+void verify(X509* cert, X509* ca, const std::string& file, const std::string& ca_file) {
+  Store store(X509_STORE_new());
+  X509_STORE_add_cert(store.get(), ca);
+  StoreCtx ctx(X509_STORE_CTX_new());
+  X509_STORE_CTX_init(ctx.get(), store.get(), cert, nullptr);
+  if (X509_verify_cert(ctx.get()) == 1) return;
+  const int err = X509_STORE_CTX_get_error(ctx.get());
+  const bool at_ca = X509_STORE_CTX_get_error_depth(ctx.get()) > 0;
+  const std::string& at = at_ca ? ca_file : file;
+  X509* bad = at_ca ? ca : cert;
+  switch (err) {
+    case X509_V_ERR_CERT_HAS_EXPIRED:
+      refuse(at, fmt::format("the certificate expired on {}", when(X509_get0_notAfter(bad))));
+    case X509_V_ERR_CERT_NOT_YET_VALID:
+      refuse(at, fmt::format("the certificate is not valid before {}", when(X509_get0_notBefore(bad))));
+    case X509_V_ERR_UNABLE_TO_GET_ISSUER_CERT_LOCALLY:
+    case X509_V_ERR_UNABLE_TO_GET_ISSUER_CERT:
+    case X509_V_ERR_CERT_SIGNATURE_FAILURE:
+    case X509_V_ERR_DEPTH_ZERO_SELF_SIGNED_CERT:
+      refuse(file, fmt::format("the certificate is not signed by the identity CA ({})", ca_file));
+    default:
+      refuse(at, fmt::format("the certificate does not verify against {}: {}", ca_file, X509_verify_cert_error_string(err)));
+  }
+}
+
+// The S/MIME document `file` verified against the permissions CA, as the access control
+// plugin does (PKCS7_verify with the CA as the only trusted certificate, text mode).
+void verify_signed(const std::string& file, const std::string& what, X509* ca, const std::string& ca_file) {
+  Bio in = open(file, what);
+  BIO* content = nullptr;
+  Pkcs7 p7(SMIME_read_PKCS7(in.get(), &content));
+  const Bio content_owner(content);
+  if (!p7) refuse(file, fmt::format("the {} is not an S/MIME signed document", what));
+  Store store(X509_STORE_new());
+  X509_STORE_add_cert(store.get(), ca);
+  Bio out(BIO_new(BIO_s_mem()));
+  if (PKCS7_verify(p7.get(), nullptr, store.get(), content, out.get(), PKCS7_TEXT) != 1) {
+    const std::string why = openssl_error();
+    refuse(file, fmt::format("the {} is not signed by the permissions CA ({}){}", what, ca_file,
+                             why.empty() ? "" : ": " + why));
+  }
+}
+
+bool readable_file(const std::filesystem::path& p) {
+  std::error_code ec;
+  return std::filesystem::is_regular_file(p, ec);
+}
+
+}  // namespace
+
+Security credentials_in(const std::string& dir, const std::string& host) {
+  std::error_code ec;
+  std::filesystem::path d = std::filesystem::absolute(dir, ec);
+  if (ec) d = dir;
+  const std::filesystem::path h = d / "hosts" / host;
+  Security s;
+  s.identity_ca = (d / "identity_ca.pem").string();
+  s.permissions_ca = (d / "permissions_ca.pem").string();
+  s.governance = (d / "governance.p7s").string();
+  s.certificate = (h / "identity.pem").string();
+  s.private_key = (h / "identity_key.pem").string();
+  s.permissions = (h / "permissions.p7s").string();
+  return s;
+}
+
+std::string find_plugins() {
+  static const char* const kPlugins[] = {"libdds_security_auth.so", "libdds_security_ac.so", "libdds_security_crypto.so"};
+  // Where the libddsc this process runs is: the plugins are its siblings, or (Debian)
+  // in its private directory beside it.
+  std::vector<std::filesystem::path> dirs;
+  Dl_info info{};
+  if (dladdr(reinterpret_cast<void*>(&dds_create_participant), &info) != 0 && info.dli_fname) {
+    const std::filesystem::path lib = std::filesystem::path(info.dli_fname).parent_path();
+    dirs.push_back(lib / "libddsc0debian");
+    dirs.push_back(lib);
+  }
+  dirs.emplace_back("/usr/lib/x86_64-linux-gnu/libddsc0debian");
+  for (const auto& d : dirs) {
+    if (readable_file(d / kPlugins[0]) && readable_file(d / kPlugins[1]) && readable_file(d / kPlugins[2])) return d.string();
+  }
+  // Name the first one missing from the first place looked at.
+  std::string looked;
+  for (const auto& d : dirs) looked += (looked.empty() ? "" : ", ") + d.string();
+  for (const char* p : kPlugins) {
+    if (!readable_file(dirs.front() / p)) {
+      throw SecurityError(fmt::format("security: Cyclone DDS's plugin {} not found (looked in {}); install libddsc0debian", p, looked));
+    }
+  }
+  throw SecurityError(fmt::format("security: Cyclone DDS's plugins not found together in one of {}", looked));
+}
+
+void check_credentials(const Security& s) {
+  ERR_clear_error();
+  const Cert identity_ca = certificate(s.identity_ca, "identity CA");
+  const Cert cert = certificate(s.certificate, "identity certificate");
+  verify(cert.get(), identity_ca.get(), s.certificate, s.identity_ca);
+  {
+    Bio b = open(s.private_key, "private key");
+    const Key key(PEM_read_bio_PrivateKey(b.get(), nullptr, nullptr, nullptr));
+    if (!key) refuse(s.private_key, "not a PEM private key (or one with a password: the plugins take none)");
+    if (X509_check_private_key(cert.get(), key.get()) != 1) {
+      ERR_clear_error();
+      refuse(s.private_key, fmt::format("not the private key of the certificate {}", s.certificate));
+    }
+  }
+  const Cert permissions_ca = certificate(s.permissions_ca, "permissions CA");
+  verify(permissions_ca.get(), permissions_ca.get(), s.permissions_ca, s.permissions_ca);
+  verify_signed(s.governance, "governance", permissions_ca.get(), s.permissions_ca);
+  verify_signed(s.permissions, "permissions", permissions_ca.get(), s.permissions_ca);
+}
+
+}  // namespace csp::dds

@@ -1,0 +1,54 @@
+// csp/dds/security.hpp: a host's DDS Security credentials, where they are and whether they
+// hold, checked before the participant exists.
+//
+// A secured host is given six files (made by `patchpanel certs`, tools/certs.hpp): the
+// identity CA's certificate, its own identity certificate and private key, the
+// permissions CA's certificate, the governance document and its own permissions, the
+// last two S/MIME-signed by the permissions CA. Cyclone DDS's standard plugins
+// (authentication, access control, cryptography) read them; when one is wrong they say
+// little ("Validate local identity failed"), so check_credentials() looks at each with
+// OpenSSL first and names the file at fault. A secured host never falls back to an
+// unsecured participant: every failure here is an exception.
+#pragma once
+
+#include <stdexcept>
+#include <string>
+
+namespace csp::dds {
+
+/// A host's credentials and the plugins that use them; absolute paths.
+struct Security {
+  std::string identity_ca;     // PEM: the CA that signs every host's identity
+  std::string certificate;     // PEM: this host's identity, signed by identity_ca
+  std::string private_key;     // PEM: its key (readable by its owner only)
+  std::string permissions_ca;  // PEM: the CA that signs governance and permissions
+  std::string governance;      // S/MIME: what the domain protects, and how
+  std::string permissions;     // S/MIME: what this host may publish and subscribe to
+  std::string plugins;         // the directory of libdds_security_{auth,ac,crypto}.so
+};
+
+/// A credential that does not hold, or plugins not found: one line naming the file.
+class SecurityError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// The files of `host` in a directory made by `patchpanel certs`:
+///   DIR/identity_ca.pem, DIR/permissions_ca.pem, DIR/governance.p7s (every host's),
+///   DIR/hosts/HOST/identity.pem, identity_key.pem, permissions.p7s (the host's own).
+/// The CAs' private keys (DIR/ca/) are not a host's: no host reads them. `plugins` is
+/// left empty (find_plugins()).
+Security credentials_in(const std::string& dir, const std::string& host);
+
+/// The directory holding Cyclone DDS's three security plugins: beside the loaded
+/// libddsc, or in its private directory (Debian: libddsc0debian/). Throws SecurityError
+/// naming the plugin not found and where it was looked for.
+std::string find_plugins();
+
+/// Checks every file of `s` with OpenSSL, as the plugins will: each one readable; the
+/// certificate signed by the identity CA and valid now (not expired, not yet valid);
+/// the private key the certificate's; governance and permissions signed by the
+/// permissions CA. Throws SecurityError naming the first file at fault and why.
+void check_credentials(const Security& s);
+
+}  // namespace csp::dds
