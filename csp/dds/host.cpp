@@ -222,31 +222,39 @@ void on_liveliness(dds_entity_t reader, const dds_liveliness_changed_status_t st
 }
 
 // Cyclone's log of a secured host: a participant refused in the handshake is reported
-// once in one line (Cyclone repeats the handshake, and says it in several lines);
-// anything else goes to stderr as Cyclone would have written it.
+// once in one line, naming its certificate's subject (Cyclone repeats the handshake
+// every second and says so each time); anything else goes to stderr as a line.
 void log_sink(void* arg, const dds_log_data_t* d) { static_cast<Host::Impl*>(arg)->log(*d); }
+// Cyclone's trace (it writes some of the handshake's refusals there too, to stderr by
+// default); no tracing is configured, and what matters came to log_sink.
+void trace_sink(void*, const dds_log_data_t*) {}
 
 }  // namespace
 
 void Host::Impl::log(const dds_log_data_t& d) {
-  const std::string msg(d.message, d.size);
-  const bool refusal = msg.find("andshake") != std::string::npos || msg.find("remote identity") != std::string::npos;
+  std::string msg(d.message, d.size);
+  while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' ')) msg.pop_back();
+  const bool refusal = msg.find("andshake") != std::string::npos || msg.find("remote identity") != std::string::npos ||
+                       msg.find("not allowed") != std::string::npos;
   if (!refusal) {
-    std::fwrite(msg.data(), 1, msg.size(), stderr);
+    std::fprintf(stderr, "%s\n", msg.c_str());
     return;
   }
-  // The remote participant: "rguid=<prefix>:..." or "--> <prefix>:..."; else the text.
-  std::string who = msg;
-  if (const auto at = msg.find("rguid="); at != std::string::npos) who = msg.substr(at + 6, msg.find(':', at) - at - 6);
-  std::string line = msg.substr(d.hdrsize < msg.size() ? d.hdrsize : 0);
-  while (!line.empty() && (line.back() == '\n' || line.back() == ' ')) line.pop_back();
+  // The participant: its certificate's subject ("...; subject: /O=patchpanel/CN=arm"),
+  // else the message ("Remote secure participant <guid> not allowed").
+  std::string who = msg, why = msg;
+  if (const auto code = why.rfind("(code:"); code != std::string::npos) why.erase(code);
+  if (const auto at = why.find("; subject: "); at != std::string::npos) {
+    who = why.substr(at + 11);
+    why.erase(at);
+  }
   {
     const std::lock_guard lock(refused_mutex);
     if (!refused.insert(who).second) return;
   }
   if (on_refused && *on_refused) {
-    (*on_refused)(fmt::format("refused a participant that failed authentication (not of this network's identity CA, "
-                              "or its certificate is invalid); Cyclone DDS: {}", line));
+    (*on_refused)(who == msg ? fmt::format("refused an unauthenticated participant: Cyclone DDS: {}", why)
+                             : fmt::format("refused an unauthenticated participant ({}): Cyclone DDS: {}", who, why));
   }
 }
 
@@ -387,6 +395,7 @@ void Host::open() {
     set_prop(pqos, "dds.sec.access.governance", "file:" + s.governance);
     set_prop(pqos, "dds.sec.access.permissions", "file:" + s.permissions);
     dds_set_log_sink(log_sink, &m);
+    dds_set_trace_sink(trace_sink, nullptr);
     m.log_sink = true;
   }
   m.participant = dds_create_participant(static_cast<dds_domainid_t>(config_.domain), pqos, nullptr);
@@ -425,7 +434,10 @@ void Host::open() {
 Host::~Host() {
   // Deleting the domain deletes everything in it; the listeners stop first.
   if (impl_->domain > 0) dds_delete(impl_->domain);
-  if (impl_->log_sink) dds_set_log_sink(nullptr, nullptr);
+  if (impl_->log_sink) {
+    dds_set_log_sink(nullptr, nullptr);
+    dds_set_trace_sink(nullptr, nullptr);
+  }
   (void)g_handover.load(std::memory_order_acquire);
 }
 
