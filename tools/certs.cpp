@@ -178,8 +178,10 @@ std::string xml_escaped(const std::string& s) {
 
 std::string governance(int domain) {
   return fmt::format(R"(<?xml version="1.0" encoding="utf-8"?>
-<!-- patchpanel certs: the domain's protection. Every participant authenticated, discovery,
-     liveliness and every topic's submessages and payloads encrypted and signed. -->
+<!-- patchpanel certs: the domain's protection. Every participant authenticated; discovery,
+     liveliness and every topic's submessages encrypted and authenticated (AES-GCM). A
+     submessage holds its payload, so the samples are encrypted with it: data protection
+     on top would encrypt each payload twice (docs/security.md). -->
 <dds xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance"
      xsi:noNamespaceSchemaLocation="http://www.omg.org/spec/DDS-SECURITY/20170901/omg_shared_ca_governance.xsd">
   <domain_access_rules>
@@ -198,7 +200,7 @@ std::string governance(int domain) {
           <enable_read_access_control>true</enable_read_access_control>
           <enable_write_access_control>true</enable_write_access_control>
           <metadata_protection_kind>ENCRYPT</metadata_protection_kind>
-          <data_protection_kind>ENCRYPT</data_protection_kind>
+          <data_protection_kind>NONE</data_protection_kind>
         </topic_rule>
       </topic_access_rules>
     </domain_rule>

@@ -7,7 +7,8 @@
 //   ca/identity_ca_key.pem, ca/permissions_ca_key.pem                  no host's: keep them
 // Private keys are written mode 0600. The governance protects the topology's domain:
 // unauthenticated participants refused, discovery, liveliness and every topic's
-// submessages and payloads encrypted and signed (ENCRYPT). A host's permissions let it
+// submessages encrypted and authenticated (ENCRYPT; a submessage holds its sample's
+// payload, which is so encrypted once, not twice). A host's permissions let it
 // publish exactly its own streams to each other host (pp_HOST_PEER: its DATA, its ACKs
 // of what it reads, its start and stop frames) and subscribe to exactly theirs to it,
 // in the network's partition. The CAs are made once: run again on the same directory,

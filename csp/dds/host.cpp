@@ -134,6 +134,7 @@ struct Host::Impl {
   std::optional<std::int64_t> epoch_sys;           // the leader's clock
   std::vector<std::int64_t> offsets, uncertainties;  // every host's: leader minus it
   bool leaving = false;  // send_bye() has been called
+  bool opened = false;   // open() made every writer and reader (before: nothing to say goodbye on)
   struct Received {
     std::vector<float> transport_us;  // each DATA frame's, at most a million
     double modelled_ns = 0;           // summed
@@ -234,14 +235,16 @@ void trace_sink(void*, const dds_log_data_t*) {}
 void Host::Impl::log(const dds_log_data_t& d) {
   std::string msg(d.message, d.size);
   while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' ')) msg.pop_back();
-  const bool refusal = msg.find("andshake") != std::string::npos || msg.find("remote identity") != std::string::npos ||
-                       msg.find("not allowed") != std::string::npos;
+  // Said of a secured participant seen while no local one may match it yet, or any
+  // longer (one starting, or leaving after a refusal): what matters is the handshake's.
+  if (msg.find("Remote secure participant") != std::string::npos && msg.find("not allowed") != std::string::npos) return;
+  const bool refusal = msg.find("andshake") != std::string::npos || msg.find("remote identity") != std::string::npos;
   if (!refusal) {
     std::fprintf(stderr, "%s\n", msg.c_str());
     return;
   }
   // The participant: its certificate's subject ("...; subject: /O=patchpanel/CN=arm"),
-  // else the message ("Remote secure participant <guid> not allowed").
+  // else the message.
   std::string who = msg, why = msg;
   if (const auto code = why.rfind("(code:"); code != std::string::npos) why.erase(code);
   if (const auto at = why.find("; subject: "); at != std::string::npos) {
@@ -368,15 +371,22 @@ Host::Host(HostConfig c) : impl_(std::make_unique<Impl>()), config_(std::move(c)
 void Host::open() {
   Impl& m = *impl_;
   const std::size_t n = config_.hosts.size();
+  // Secured: the credentials and the plugins first, before anything of DDS exists; and
+  // Cyclone's log to log_sink() before the domain exists (it takes the sink then).
+  if (config_.security) {
+    Security& s = *m.config.security;
+    if (s.plugins.empty()) s.plugins = find_plugins();
+    check_credentials(s);
+    dds_set_log_sink(log_sink, &m);
+    dds_set_trace_sink(trace_sink, nullptr);
+    m.log_sink = true;
+  }
   const std::string xml = cyclone_config(config_);
   m.domain = check(dds_create_domain(static_cast<dds_domainid_t>(config_.domain), xml.c_str()),
                    fmt::format("creating domain {} on {}", config_.domain, config_.addresses[config_.self]));
   dds_qos_t* pqos = nullptr;
-  if (config_.security) {
-    Security s = *config_.security;
-    if (s.plugins.empty()) s.plugins = find_plugins();
-    check_credentials(s);
-    m.config.security = s;
+  if (m.config.security) {
+    const Security& s = *m.config.security;
     pqos = dds_create_qos();
     const std::string dir = s.plugins + "/";
     set_prop(pqos, "dds.sec.auth.library.path", dir + "libdds_security_auth.so");
@@ -394,9 +404,6 @@ void Host::open() {
     set_prop(pqos, "dds.sec.access.permissions_ca", "file:" + s.permissions_ca);
     set_prop(pqos, "dds.sec.access.governance", "file:" + s.governance);
     set_prop(pqos, "dds.sec.access.permissions", "file:" + s.permissions);
-    dds_set_log_sink(log_sink, &m);
-    dds_set_trace_sink(trace_sink, nullptr);
-    m.log_sink = true;
   }
   m.participant = dds_create_participant(static_cast<dds_domainid_t>(config_.domain), pqos, nullptr);
   if (pqos) dds_delete_qos(pqos);
@@ -429,6 +436,7 @@ void Host::open() {
     dds_delete_listener(l);
     m.readers[p] = m.allowed(reader, "creating a reader from " + peer, in_name, "subscribe to");
   }
+  m.opened = true;
 }
 
 Host::~Host() {
@@ -593,12 +601,14 @@ std::chrono::steady_clock::time_point Host::start(std::chrono::milliseconds wait
 }
 
 void Host::send_stop() {
+  if (!impl_->opened) return;
   for (std::size_t p = 0; p < config_.hosts.size(); ++p) {
     if (p != config_.self) impl_->write_host(p, Kind::stop, 0);
   }
 }
 
 void Host::send_bye() {
+  if (!impl_->opened) return;  // open() failed: no peer has seen this host
   {
     // From now on a peer that goes is no loss: this host's run is over too (the hosts
     // end together, and one busy writing its records may miss a lease).

@@ -12,6 +12,7 @@
 
 #include <cerrno>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <memory>
@@ -115,6 +116,18 @@ void verify_signed(const std::string& file, const std::string& what, X509* ca, c
   }
 }
 
+// Where the libddsc this process runs is: the plugins are its siblings, or (Debian) in
+// its private directory beside it; then Debian's own place.
+void add_library_dirs(std::vector<std::filesystem::path>& dirs) {
+  Dl_info info{};
+  if (dladdr(reinterpret_cast<void*>(&dds_create_participant), &info) != 0 && info.dli_fname) {
+    const std::filesystem::path lib = std::filesystem::path(info.dli_fname).parent_path();
+    dirs.push_back(lib / "libddsc0debian");
+    dirs.push_back(lib);
+  }
+  dirs.emplace_back("/usr/lib/x86_64-linux-gnu/libddsc0debian");
+}
+
 bool readable_file(const std::filesystem::path& p) {
   std::error_code ec;
   return std::filesystem::is_regular_file(p, ec);
@@ -139,16 +152,13 @@ Security credentials_in(const std::string& dir, const std::string& host) {
 
 std::string find_plugins() {
   static const char* const kPlugins[] = {"libdds_security_auth.so", "libdds_security_ac.so", "libdds_security_crypto.so"};
-  // Where the libddsc this process runs is: the plugins are its siblings, or (Debian)
-  // in its private directory beside it.
   std::vector<std::filesystem::path> dirs;
-  Dl_info info{};
-  if (dladdr(reinterpret_cast<void*>(&dds_create_participant), &info) != 0 && info.dli_fname) {
-    const std::filesystem::path lib = std::filesystem::path(info.dli_fname).parent_path();
-    dirs.push_back(lib / "libddsc0debian");
-    dirs.push_back(lib);
+  // Named by the environment (a build of Cyclone DDS elsewhere): there only.
+  if (const char* env = std::getenv("PATCHPANEL_DDS_PLUGINS"); env && *env) {
+    dirs.emplace_back(env);
+  } else {
+    add_library_dirs(dirs);
   }
-  dirs.emplace_back("/usr/lib/x86_64-linux-gnu/libddsc0debian");
   for (const auto& d : dirs) {
     if (readable_file(d / kPlugins[0]) && readable_file(d / kPlugins[1]) && readable_file(d / kPlugins[2])) return d.string();
   }

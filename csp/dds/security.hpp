@@ -40,9 +40,10 @@ class SecurityError : public std::runtime_error {
 /// left empty (find_plugins()).
 Security credentials_in(const std::string& dir, const std::string& host);
 
-/// The directory holding Cyclone DDS's three security plugins: beside the loaded
-/// libddsc, or in its private directory (Debian: libddsc0debian/). Throws SecurityError
-/// naming the plugin not found and where it was looked for.
+/// The directory holding Cyclone DDS's three security plugins: $PATCHPANEL_DDS_PLUGINS if
+/// set (and only there), else beside the loaded libddsc or in its private directory
+/// (Debian: libddsc0debian/). Throws SecurityError naming the plugin not found and
+/// where it was looked for.
 std::string find_plugins();
 
 /// Checks every file of `s` with OpenSSL, as the plugins will: each one readable; the

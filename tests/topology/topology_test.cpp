@@ -88,7 +88,7 @@ TEST_CASE("a syntax error names its place") {
   CHECK(f.error("[network]\nname = \"x\nrouting = 3\n").rfind("net.toml:2:", 0) == 0);
   CHECK(f.error("[[processor]]\nid = 7\n") == "net.toml:2:6: processor: 'id' must be a string");
   CHECK(f.error("[netwerk]\n") ==
-        "net.toml:1:2: unknown section 'netwerk'; valid: channel, host, kind, link, network, process, processor, scenario");
+        "net.toml:1:2: unknown section 'netwerk'; valid: channel, host, kind, link, network, process, processor, scenario, security");
 }
 
 // ---- everything is checked at load, each error in one line ------------------------------

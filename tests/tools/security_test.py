@@ -1,0 +1,336 @@
+#!/usr/bin/env python3
+"""DDS Security on a distributed network (issue 14), as a user runs it: `patchpanel certs`,
+then `launch` and `node` with the credentials, on loopback; the wire in network
+namespaces of the test's own.
+
+usage: security_test.py CASE PATCHPANEL DDS_PEER SOURCE_DIR
+Each CASE is one ctest test (tests/CMakeLists.txt). Every case works in a DDS domain of
+its own (61 to 69, used nowhere else), in a temporary directory, every command under a
+timeout. A case that needs root (namespaces, tcpdump) exits 77, which ctest reports as
+skipped, where it is not allowed.
+"""
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+
+PATCHPANEL = PEER = SOURCE = WORK = None
+SKIP = 77
+failures = []
+
+
+def fail(msg):
+    failures.append(msg)
+
+
+def run(args, timeout=60, env=None):
+    try:
+        p = subprocess.run(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=timeout, env=env)
+    except subprocess.TimeoutExpired:
+        fail(f"{' '.join(args)}: still running after {timeout} s (killed)")
+        return None, "", ""
+    return p.returncode, p.stdout.decode("utf-8", "replace"), p.stderr.decode("utf-8", "replace")
+
+
+def hosts_file(domain, security_dir=None, rename=None):
+    """The three-host juggler file in `domain`, with [security] if asked, hosts renamed."""
+    with open(os.path.join(SOURCE, "topology", "yale_juggler_hosts.toml")) as f:
+        text = f.read()
+    text, n = re.subn(r"(?m)^domain = 17$", f"domain = {domain}", text)
+    assert n == 1, "yale_juggler_hosts.toml: no 'domain = 17' line"
+    for old, new in (rename or {}).items():
+        text = text.replace(f'"{old}"', f'"{new}"')
+    if security_dir:
+        text += f'\n[security]\ndir = "{security_dir}"\n'
+    path = os.path.join(WORK, f"hosts{domain}.toml")
+    with open(path, "w") as f:
+        f.write(text)
+    return path
+
+
+def certs(topology, out, *extra):
+    st, so, se = run([PATCHPANEL, "certs", topology, "--out", out, *extra])
+    if st != 0:
+        fail(f"certs: exit {st}: {se.strip()}")
+    return st == 0
+
+
+def nodes(topology, security, wait=6, duration=2):
+    """One node per host at once, each with its own credentials directory (None: no
+    security); {host: (exit status, stderr lines)}."""
+    procs = {}
+    for h, d in security.items():
+        args = [PATCHPANEL, "node", topology, "--host", h, "--wait", str(wait), "--duration", str(duration), "--quiet"]
+        if d:
+            args += ["--security", d]
+        procs[h] = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    out = {}
+    for h, p in procs.items():
+        try:
+            _, se = p.communicate(timeout=wait + duration + 30)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            fail(f"node {h}: still running after {wait + duration + 30} s")
+            se = b""
+        out[h] = (p.returncode, se.decode("utf-8", "replace").splitlines())
+    return out
+
+
+def case_juggles():
+    """Test 1: the file's [security] turns it on; 20 s juggled with no drop, as unsecured."""
+    secrets = os.path.join(WORK, "secrets")
+    topology = hosts_file(61, security_dir="secrets/")
+    if not certs(topology, secrets):
+        return
+    out = os.path.join(WORK, "sec.json")
+    st, _, se = run([PATCHPANEL, "launch", topology, "--duration", "20", "--summary-json", out, "--quiet"], timeout=90)
+    if st != 0:
+        return fail(f"secured launch: exit {st}: {se.strip()}")
+    with open(out) as f:
+        d = json.load(f)
+    if d.get("drops") != 0 or d.get("impacts", 0) < 20:
+        fail(f"secured launch: {d.get('impacts')} impacts, {d.get('drops')} drops in 20 s (unsecured: 29, 0)")
+    crossings = [t for h in d.get("hosts", {}).values() for t in h.get("transport", [])]
+    if len(crossings) != 14 or any(t["messages"] == 0 for t in crossings):
+        fail(f"secured launch: crossings {crossings}")
+
+
+def case_other_ca():
+    """Test 2: a host whose certificate comes from another CA (or that has none) is not
+    matched: the others refuse it in one line and their start barrier names it."""
+    topology = hosts_file(62)
+    ours, theirs = os.path.join(WORK, "ours"), os.path.join(WORK, "theirs")
+    if not (certs(topology, ours) and certs(topology, theirs)):
+        return
+    for arm in (theirs, None):
+        got = nodes(topology, {"vision": ours, "control": ours, "arm": arm})
+        what = "another CA" if arm else "no security"
+        for h in ("vision", "control"):
+            st, lines = got[h]
+            if st != 2 or lines[-1:] != [f"patchpanel: host 'arm' not seen within 6 s (from host '{h}')"]:
+                fail(f"arm with {what}: {h}: exit {st}, stderr {lines}")
+            refused = [l for l in lines if "refused" in l]
+            if arm and (len(refused) != 1 or not refused[0].startswith(
+                    f"patchpanel: host '{h}': refused an unauthenticated participant (/O=patchpanel/CN=arm): Cyclone DDS: ")
+                    or "certificate signature failure" not in refused[0]):
+                fail(f"arm with {what}: {h}: not one line refusing arm: {lines}")
+            if len(lines) != (2 if arm else 1):
+                fail(f"arm with {what}: {h}: more than its lines: {lines}")
+        st, lines = got["arm"]
+        if st != 2 or lines[-1:] != ["patchpanel: hosts 'vision', 'control' not seen within 6 s (from host 'arm')"]:
+            fail(f"arm with {what}: arm: exit {st}, stderr {lines}")
+
+
+def sign(document, ca_dir, out):
+    """`document` S/MIME-signed by the permissions CA of `ca_dir`, as DDS Security wants."""
+    st, _, se = run(["openssl", "smime", "-sign", "-text", "-in", document, "-out", out,
+                     "-signer", os.path.join(ca_dir, "permissions_ca.pem"),
+                     "-inkey", os.path.join(ca_dir, "ca", "permissions_ca_key.pem")])
+    if st != 0:
+        fail(f"openssl smime -sign: {se.strip()}")
+
+
+def case_denied():
+    """Test 3: a host whose permissions lack its stream to another cannot publish on it:
+    refused in one line; the reader's host never sees it (its barrier names it)."""
+    topology = hosts_file(63)
+    secrets = os.path.join(WORK, "secrets")
+    if not certs(topology, secrets):
+        return
+    arm = os.path.join(secrets, "hosts", "arm")
+    with open(os.path.join(arm, "permissions.xml")) as f:
+        xml = f.read()
+    if "<topic>pp_arm_control</topic>" not in xml:
+        return fail(f"arm's permissions do not publish pp_arm_control: {xml}")
+    with open(os.path.join(WORK, "lacking.xml"), "w") as f:
+        f.write(xml.replace("<topic>pp_arm_control</topic>", ""))
+    sign(os.path.join(WORK, "lacking.xml"), secrets, os.path.join(arm, "permissions.p7s"))
+    got = nodes(topology, {"vision": secrets, "control": secrets, "arm": secrets})
+    permissions = os.path.abspath(os.path.join(arm, "permissions.p7s"))
+    want = (f"patchpanel: host 'arm': access denied: its permissions ({permissions}) do not allow it to publish on "
+            "topic 'pp_arm_control'")
+    if got["arm"] != (2, [want]):
+        fail(f"arm: {got['arm']}, expected exit 2 and {want!r}")
+    if got["control"] != (2, ["patchpanel: host 'arm' not seen within 6 s (from host 'control')"]):
+        fail(f"control: {got['control']}")
+
+
+def case_expired():
+    """Test 5: an expired certificate (signed by the right CA) is refused at the start."""
+    topology = hosts_file(64)
+    secrets = os.path.join(WORK, "secrets")
+    if not certs(topology, secrets):
+        return
+    arm = os.path.join(secrets, "hosts", "arm")
+    csr = os.path.join(WORK, "arm.csr")
+    cert = os.path.join(arm, "identity.pem")
+    for args in (["openssl", "req", "-new", "-key", os.path.join(arm, "identity_key.pem"), "-subj", "/O=patchpanel/CN=arm",
+                  "-out", csr],
+                 ["openssl", "x509", "-req", "-in", csr, "-CA", os.path.join(secrets, "identity_ca.pem"),
+                  "-CAkey", os.path.join(secrets, "ca", "identity_ca_key.pem"), "-days", "-1", "-out", cert]):
+        st, _, se = run(args)
+        if st != 0:
+            return fail(f"{' '.join(args)}: {se.strip()}")
+    _, end, _ = run(["openssl", "x509", "-in", cert, "-noout", "-enddate"])
+    want = f"patchpanel: host 'arm': security: {os.path.abspath(cert)}: the certificate expired on {end.strip().split('=', 1)[1]}"
+    st, _, se = run([PATCHPANEL, "node", topology, "--host", "arm", "--security", secrets, "--wait", "2"])
+    if (st, se.splitlines()) != (2, [want]):
+        fail(f"expired certificate: exit {st}, stderr {se!r}; expected {want!r}")
+
+
+def case_bad_input():
+    """A credential that does not hold is one line naming the file, exit 2, before any
+    participant exists; so are plugins not found, and certs' own bad input."""
+    topology = hosts_file(65)
+    a, b = os.path.join(WORK, "a"), os.path.join(WORK, "b")
+    if not (certs(topology, a) and certs(topology, b)):
+        return
+    if oct(os.stat(os.path.join(a, "hosts", "arm", "identity_key.pem")).st_mode & 0o777) != "0o600" or \
+            oct(os.stat(os.path.join(a, "ca", "identity_ca_key.pem")).st_mode & 0o777) != "0o600":
+        fail("certs: a private key is readable by others than its owner")
+    absa = os.path.abspath(a)
+    arm = os.path.join(absa, "hosts", "arm")
+
+    def expect(what, line, env=None, security=a):
+        st, _, se = run([PATCHPANEL, "node", topology, "--host", "arm", "--security", security, "--wait", "2"], env=env)
+        if (st, se.splitlines()) != (2, [line]):
+            fail(f"{what}: exit {st}, stderr {se!r}; expected {line!r}")
+
+    def swap(path, other):
+        shutil.copy(path, path + ".good")
+        shutil.copy(other, path)
+
+    def restore(path):
+        shutil.move(path + ".good", path)
+
+    prefix = "patchpanel: host 'arm': security: "
+    expect("no directory", f"{prefix}{WORK}/none/identity_ca.pem: cannot read the identity CA: No such file or directory",
+           security=os.path.join(WORK, "none"))
+    swap(os.path.join(arm, "identity.pem"), os.path.join(b, "hosts", "arm", "identity.pem"))
+    expect("a certificate of another CA",
+           f"{prefix}{arm}/identity.pem: the certificate is not signed by the identity CA ({absa}/identity_ca.pem)")
+    restore(os.path.join(arm, "identity.pem"))
+    swap(os.path.join(arm, "identity_key.pem"), os.path.join(b, "hosts", "arm", "identity_key.pem"))
+    expect("another host's key", f"{prefix}{arm}/identity_key.pem: not the private key of the certificate {arm}/identity.pem")
+    restore(os.path.join(arm, "identity_key.pem"))
+    os.remove(os.path.join(arm, "permissions.p7s"))
+    expect("no permissions", f"{prefix}{arm}/permissions.p7s: cannot read the permissions: No such file or directory")
+    shutil.copy(os.path.join(b, "hosts", "arm", "permissions.p7s"), os.path.join(arm, "permissions.p7s"))
+    expect("permissions of another CA",
+           f"{prefix}{arm}/permissions.p7s: the permissions is not signed by the permissions CA ({absa}/permissions_ca.pem): "
+           "error:10800075:PKCS7 routines::certificate verify error")
+    shutil.copy(os.path.join(a, "governance.xml"), os.path.join(a, "governance.p7s"))
+    expect("governance not signed", f"{prefix}{absa}/governance.p7s: the governance is not an S/MIME signed document")
+    env = dict(os.environ, PATCHPANEL_DDS_PLUGINS=os.path.join(WORK, "none"))
+    expect("plugins not found", f"{prefix}Cyclone DDS's plugin libdds_security_auth.so not found (looked in "
+                                f"{WORK}/none); install libddsc0debian", env=env, security=b)
+    for args, line in (([PATCHPANEL, "certs", os.path.join(SOURCE, "topology", "yale_juggler.toml"), "--out", a],
+                        f"patchpanel: certs: {SOURCE}/topology/yale_juggler.toml declares no hosts ([[host]]): there is "
+                        "no network to secure"),
+                       ([PATCHPANEL, "certs", topology, "--out", a, "--key", "dsa"],
+                        "patchpanel: --key: dsa not in {ec,rsa}; see 'patchpanel --help'")):
+        st, _, se = run(args)
+        if (st, se.splitlines()) != (2, [line]):
+            fail(f"{args}: exit {st}, stderr {se!r}; expected {line!r}")
+
+
+def sh(*args):
+    p = subprocess.run(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    if p.returncode != 0:
+        raise RuntimeError(f"{' '.join(args)}: {p.stderr.decode().strip()}")
+    return p.stdout.decode()
+
+
+PATTERN = b"PPSECRET"  # what dds_peer's CASE pattern writes, 2,000 times
+
+
+def case_wire():
+    """Test 4: two namespaces joined by a veth pair, made (and deleted) here; tcpdump
+    captures the veth while dds_peer writes PATTERN 2,000 times across it. Secured, the
+    pattern is nowhere in the capture; unsecured (the same run, so the check can fail),
+    it is there once per message."""
+    if os.geteuid() != 0 or not shutil.which("tcpdump"):
+        print("SKIP: needs root (network namespaces) and tcpdump")
+        return SKIP
+    tag = f"ps{os.getpid() % 100000}"
+    spaces = {"writer": f"{tag}w", "reader": f"{tag}r"}
+    veth = {"writer": f"{tag}vw", "reader": f"{tag}vr"}
+    addr = {"writer": f"10.214.{os.getpid() % 200}.1", "reader": f"10.214.{os.getpid() % 200}.2"}
+    made = []
+    try:
+        try:
+            for h in spaces:
+                sh("ip", "netns", "add", spaces[h])
+                made.append(spaces[h])
+            sh("ip", "link", "add", veth["writer"], "type", "veth", "peer", "name", veth["reader"])
+            for h in spaces:
+                sh("ip", "link", "set", veth[h], "netns", spaces[h])
+                sh("ip", "-n", spaces[h], "addr", "add", addr[h] + "/24", "dev", veth[h])
+                sh("ip", "-n", spaces[h], "link", "set", veth[h], "up")
+                sh("ip", "-n", spaces[h], "link", "set", "lo", "up")
+        except (RuntimeError, OSError) as e:
+            print(f"SKIP: cannot make network namespaces here: {e}")
+            return SKIP
+        topology = hosts_file(66, rename={"vision": "writer", "control": "reader"})
+        secrets = os.path.join(WORK, "secrets")
+        if not certs(topology, secrets):
+            return
+        seen = {}
+        for secured in (True, False):
+            what = "secured" if secured else "unsecured"
+            cap = os.path.join(WORK, what + ".pcap")
+            dump = subprocess.Popen(["ip", "netns", "exec", spaces["writer"], "tcpdump", "-i", veth["writer"], "-U", "-s", "0",
+                                     "-w", cap, "udp"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+            dump.stderr.readline()  # "listening on ...": it captures from now on
+            env = dict(os.environ, DDS_PEER_ADDRESSES=f"{addr['writer']},{addr['reader']}")
+            if secured:
+                env["DDS_PEER_SECURITY"] = secrets
+            partition = "patchpanel:Yale Spatial Juggler (Figure 4)"
+            peers = {h: subprocess.Popen(["ip", "netns", "exec", spaces[h], PEER, "pattern", h[0], "66", partition],
+                                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env) for h in spaces}
+            for h, p in peers.items():
+                try:
+                    so, se = p.communicate(timeout=60)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    so, se = b"", b"killed after 60 s"
+                if p.returncode != 0 or b"count=2000" not in so or b"in_order=1" not in so:
+                    fail(f"{what}: dds_peer {h}: exit {p.returncode}, {so.decode()!r}, {se.decode()!r}")
+            dump.send_signal(2)
+            dump.wait(timeout=10)
+            with open(cap, "rb") as f:
+                data = f.read()
+            seen[what] = (len(data), data.count(PATTERN))
+        if seen["secured"][1] != 0 or seen["secured"][0] < 100_000:
+            fail(f"secured: {seen['secured'][1]} times the pattern in {seen['secured'][0]} bytes captured "
+                 "(expected none, in at least 100 kB)")
+        # tcpdump may miss some of the packets (they come at 1 kHz): half is plenty.
+        if seen["unsecured"][1] < 1000:
+            fail(f"unsecured: the pattern {seen['unsecured'][1]} times in {seen['unsecured'][0]} bytes (expected 1,000 or more)")
+        print(f"captured: secured {seen['secured']}, unsecured {seen['unsecured']} (bytes, patterns)")
+    finally:
+        for ns in reversed(made):
+            subprocess.run(["ip", "netns", "del", ns], stderr=subprocess.DEVNULL)
+
+
+def main():
+    global PATCHPANEL, PEER, SOURCE, WORK
+    case, PATCHPANEL, PEER, SOURCE = sys.argv[1:5]
+    WORK = tempfile.mkdtemp(prefix=f"pp-sec-{case}-")
+    status = 0
+    try:
+        status = globals()["case_" + case]() or 0
+    finally:
+        shutil.rmtree(WORK, ignore_errors=True)
+    for f in failures:
+        print("FAIL:", f)
+    if failures:
+        return 1
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())
