@@ -18,6 +18,11 @@
 // at which all start. Stop: a STOP frame asks every peer to stop (a signal on one host
 // stops all); a BYE says a host leaves on purpose. A host that dies is noticed by DDS
 // liveliness: its writers' lease (automatic, `lease_ns`) runs out.
+//
+// Secured (HostConfig::security): the participant is made with DDS Security's
+// properties, after its credentials were checked (csp/dds/security.hpp); it is never
+// made without them. Cyclone's log is then taken in, so that a participant refused in
+// the handshake is one line (on_refused) and not a warning every second.
 #pragma once
 
 #include <chrono>
