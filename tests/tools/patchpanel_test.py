@@ -151,7 +151,7 @@ def case_one_line():
         f.write("[netwerk]\n")
     expect(["topo", name], 2,
            "bad\\n\\x1b[31mname.toml:1:2: unknown section 'netwerk'; valid: channel, host, kind, link, network, process, processor, "
-           "scenario")
+           "scenario, security")
     expect(["run", "\x1b]0;title\x07", "--quiet"], 2,
            "patchpanel: topology: File does not exist: \\x1b]0;title\\x07; see 'patchpanel --help'")
     # CLI11's own messages are cut like names: the whole message at 200 characters.
