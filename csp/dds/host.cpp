@@ -104,9 +104,6 @@ struct ReaderContext {
   std::size_t peer;
 };
 
-// A secured participant's property: "file:" and an absolute path, as the plugins read it.
-void set_prop(dds_qos_t* q, const char* name, const std::string& value) { dds_qset_prop(q, name, value.c_str()); }
-
 }  // namespace
 
 struct Host::Impl {
@@ -233,32 +230,14 @@ void trace_sink(void*, const dds_log_data_t*) {}
 }  // namespace
 
 void Host::Impl::log(const dds_log_data_t& d) {
-  std::string msg(d.message, d.size);
-  while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' ')) msg.pop_back();
-  // Said of a secured participant seen while no local one may match it yet, or any
-  // longer (one starting, or leaving after a refusal): what matters is the handshake's.
-  if (msg.find("Remote secure participant") != std::string::npos && msg.find("not allowed") != std::string::npos) return;
-  const bool refusal = msg.find("andshake") != std::string::npos || msg.find("remote identity") != std::string::npos;
-  if (!refusal) {
-    std::fprintf(stderr, "%s\n", msg.c_str());
-    return;
-  }
-  // The participant: its certificate's subject ("...; subject: /O=patchpanel/CN=arm"),
-  // else the message.
-  std::string who = msg, why = msg;
-  if (const auto code = why.rfind("(code:"); code != std::string::npos) why.erase(code);
-  if (const auto at = why.find("; subject: "); at != std::string::npos) {
-    who = why.substr(at + 11);
-    why.erase(at);
-  }
+  const LogLine l = read_log_line(std::string(d.message, d.size));
+  if (l.kind == LogLine::Kind::other) std::fprintf(stderr, "%s\n", l.line.c_str());
+  if (l.kind != LogLine::Kind::refusal) return;
   {
     const std::lock_guard lock(refused_mutex);
-    if (!refused.insert(who).second) return;
+    if (!refused.insert(l.who).second) return;
   }
-  if (on_refused && *on_refused) {
-    (*on_refused)(who == msg ? fmt::format("refused an unauthenticated participant: Cyclone DDS: {}", why)
-                             : fmt::format("refused an unauthenticated participant ({}): Cyclone DDS: {}", who, why));
-  }
+  if (on_refused && *on_refused) (*on_refused)(l.line);
 }
 
 void Host::Impl::receive(std::size_t peer, const patchpanel_Frame& f) {
@@ -388,22 +367,7 @@ void Host::open() {
   if (m.config.security) {
     const Security& s = *m.config.security;
     pqos = dds_create_qos();
-    const std::string dir = s.plugins + "/";
-    set_prop(pqos, "dds.sec.auth.library.path", dir + "libdds_security_auth.so");
-    set_prop(pqos, "dds.sec.auth.library.init", "init_authentication");
-    set_prop(pqos, "dds.sec.auth.library.finalize", "finalize_authentication");
-    set_prop(pqos, "dds.sec.crypto.library.path", dir + "libdds_security_crypto.so");
-    set_prop(pqos, "dds.sec.crypto.library.init", "init_crypto");
-    set_prop(pqos, "dds.sec.crypto.library.finalize", "finalize_crypto");
-    set_prop(pqos, "dds.sec.access.library.path", dir + "libdds_security_ac.so");
-    set_prop(pqos, "dds.sec.access.library.init", "init_access_control");
-    set_prop(pqos, "dds.sec.access.library.finalize", "finalize_access_control");
-    set_prop(pqos, "dds.sec.auth.identity_ca", "file:" + s.identity_ca);
-    set_prop(pqos, "dds.sec.auth.identity_certificate", "file:" + s.certificate);
-    set_prop(pqos, "dds.sec.auth.private_key", "file:" + s.private_key);
-    set_prop(pqos, "dds.sec.access.permissions_ca", "file:" + s.permissions_ca);
-    set_prop(pqos, "dds.sec.access.governance", "file:" + s.governance);
-    set_prop(pqos, "dds.sec.access.permissions", "file:" + s.permissions);
+    security_qos(pqos, s);
   }
   m.participant = dds_create_participant(static_cast<dds_domainid_t>(config_.domain), pqos, nullptr);
   if (pqos) dds_delete_qos(pqos);

@@ -193,4 +193,54 @@ void check_credentials(const Security& s) {
   verify_signed(s.permissions, "permissions", permissions_ca.get(), s.permissions_ca);
 }
 
+void security_qos(dds_qos_t* qos, const Security& s) {
+  const std::string dir = s.plugins + "/";
+  const std::pair<const char*, std::string> props[] = {
+      {"dds.sec.auth.library.path", dir + "libdds_security_auth.so"},
+      {"dds.sec.auth.library.init", "init_authentication"},
+      {"dds.sec.auth.library.finalize", "finalize_authentication"},
+      {"dds.sec.crypto.library.path", dir + "libdds_security_crypto.so"},
+      {"dds.sec.crypto.library.init", "init_crypto"},
+      {"dds.sec.crypto.library.finalize", "finalize_crypto"},
+      {"dds.sec.access.library.path", dir + "libdds_security_ac.so"},
+      {"dds.sec.access.library.init", "init_access_control"},
+      {"dds.sec.access.library.finalize", "finalize_access_control"},
+      {"dds.sec.auth.identity_ca", "file:" + s.identity_ca},
+      {"dds.sec.auth.identity_certificate", "file:" + s.certificate},
+      {"dds.sec.auth.private_key", "file:" + s.private_key},
+      {"dds.sec.access.permissions_ca", "file:" + s.permissions_ca},
+      {"dds.sec.access.governance", "file:" + s.governance},
+      {"dds.sec.access.permissions", "file:" + s.permissions},
+  };
+  for (const auto& [name, value] : props) dds_qset_prop(qos, name, value.c_str());
+}
+
+LogLine read_log_line(std::string msg) {
+  while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' ')) msg.pop_back();
+  LogLine l;
+  // Said of a secured participant seen while no local one may match it yet, or any
+  // longer (one starting, or leaving after a refusal): what matters is the handshake's.
+  if (msg.find("Remote secure participant") != std::string::npos && msg.find("not allowed") != std::string::npos) {
+    l.kind = LogLine::Kind::quiet;
+    return l;
+  }
+  if (msg.find("andshake") == std::string::npos && msg.find("remote identity") == std::string::npos) {
+    l.line = std::move(msg);
+    return l;
+  }
+  l.kind = LogLine::Kind::refusal;
+  std::string why = msg;
+  if (const auto code = why.rfind("(code:"); code != std::string::npos) why.erase(code);
+  while (!why.empty() && why.back() == ' ') why.pop_back();
+  if (const auto at = why.find("; subject: "); at != std::string::npos) {
+    l.who = why.substr(at + 11);
+    why.erase(at);
+    l.line = fmt::format("refused an unauthenticated participant ({}): Cyclone DDS: {}", l.who, why);
+  } else {
+    l.who = msg;
+    l.line = fmt::format("refused an unauthenticated participant: Cyclone DDS: {}", why);
+  }
+  return l;
+}
+
 }  // namespace csp::dds

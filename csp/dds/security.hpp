@@ -14,6 +14,8 @@
 #include <stdexcept>
 #include <string>
 
+typedef struct dds_qos dds_qos_t;  // dds/dds.h's
+
 namespace csp::dds {
 
 /// A host's credentials and the plugins that use them; absolute paths.
@@ -51,5 +53,24 @@ std::string find_plugins();
 /// the private key the certificate's; governance and permissions signed by the
 /// permissions CA. Throws SecurityError naming the first file at fault and why.
 void check_credentials(const Security& s);
+
+/// Sets the participant QoS properties of DDS Security (dds.sec.*): the three plugins by
+/// path and their entry points, the six files as "file:" URIs.
+void security_qos(dds_qos_t* qos, const Security& s);
+
+/// One line of Cyclone's log on a secured host, read.
+struct LogLine {
+  enum class Kind {
+    refusal,  // a participant failed the handshake: `line` says so, `who` is its subject
+    quiet,    // said of a participant no local one may match yet (starting, or leaving)
+    other,    // anything else: `line` is Cyclone's, to be shown as it is
+  } kind = Kind::other;
+  std::string line, who;
+};
+/// Reads Cyclone's message `msg` (its trailing newline and spaces ignored). A refusal
+/// becomes "refused an unauthenticated participant (SUBJECT): Cyclone DDS: REASON",
+/// SUBJECT from the message's "; subject: ..." (else the whole message is `who`, and no
+/// parenthesis), without Cyclone's "(code: N)".
+LogLine read_log_line(std::string msg);
 
 }  // namespace csp::dds

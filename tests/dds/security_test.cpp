@@ -1,0 +1,49 @@
+// tests/dds/security_test.cpp: a secured host's files, plugins and Cyclone's log lines.
+#include "csp/dds/security.hpp"
+
+#include <doctest/doctest.h>
+
+#include <cstdlib>
+#include <filesystem>
+
+using csp::dds::LogLine;
+
+TEST_CASE("a host's credentials are found where patchpanel certs writes them") {
+  const csp::dds::Security s = csp::dds::credentials_in("/srv/secrets", "arm");
+  CHECK(s.identity_ca == "/srv/secrets/identity_ca.pem");
+  CHECK(s.permissions_ca == "/srv/secrets/permissions_ca.pem");
+  CHECK(s.governance == "/srv/secrets/governance.p7s");
+  CHECK(s.certificate == "/srv/secrets/hosts/arm/identity.pem");
+  CHECK(s.private_key == "/srv/secrets/hosts/arm/identity_key.pem");
+  CHECK(s.permissions == "/srv/secrets/hosts/arm/permissions.p7s");
+  CHECK(s.plugins.empty());
+  // A relative directory becomes absolute: the plugins read "file:" URIs.
+  CHECK(std::filesystem::path(csp::dds::credentials_in("secrets", "arm").identity_ca).is_absolute());
+}
+
+TEST_CASE("the plugins are found beside libddsc, or named in one line when they are not") {
+  CHECK(std::filesystem::exists(std::filesystem::path(csp::dds::find_plugins()) / "libdds_security_crypto.so"));
+  setenv("PATCHPANEL_DDS_PLUGINS", "/nonexistent", 1);
+  CHECK_THROWS_WITH_AS(csp::dds::find_plugins(),
+                       "security: Cyclone DDS's plugin libdds_security_auth.so not found (looked in /nonexistent); "
+                       "install libddsc0debian",
+                       csp::dds::SecurityError);
+  unsetenv("PATCHPANEL_DDS_PLUGINS");
+}
+
+TEST_CASE("a handshake's refusal in Cyclone's log becomes one line naming the subject") {
+  const LogLine l = csp::dds::read_log_line(
+      "Begin handshake reply failed: Certificate not valid: error: certificate signature failure; subject: "
+      "/O=patchpanel/CN=arm(code: 200)\n");
+  CHECK(l.kind == LogLine::Kind::refusal);
+  CHECK(l.who == "/O=patchpanel/CN=arm");
+  CHECK(l.line == "refused an unauthenticated participant (/O=patchpanel/CN=arm): Cyclone DDS: Begin handshake reply "
+                  "failed: Certificate not valid: error: certificate signature failure");
+  const LogLine bare = csp::dds::read_log_line("Process handshake failed: Handshake message is invalid (code: 3)");
+  CHECK(bare.kind == LogLine::Kind::refusal);
+  CHECK(bare.line == "refused an unauthenticated participant: Cyclone DDS: Process handshake failed: Handshake message is invalid");
+  CHECK(csp::dds::read_log_line("Remote secure participant 1:2:3:1c1 not allowed\n").kind == LogLine::Kind::quiet);
+  const LogLine other = csp::dds::read_log_line("data (SPDP, vendor 1.16): no/invalid payload\n");
+  CHECK(other.kind == LogLine::Kind::other);
+  CHECK(other.line == "data (SPDP, vendor 1.16): no/invalid payload");
+}
