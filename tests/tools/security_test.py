@@ -138,7 +138,7 @@ def case_denied():
     refused in one line; the reader's host never sees it (its barrier names it)."""
     topology = hosts_file(63)
     secrets = os.path.join(WORK, "secrets")
-    if not certs(topology, secrets):
+    if not certs(topology, secrets, "--key", "rsa"):  # RSA here: vision and control match each other
         return
     arm = os.path.join(secrets, "hosts", "arm")
     with open(os.path.join(arm, "permissions.xml")) as f:
@@ -193,6 +193,19 @@ def case_bad_input():
         fail("certs: a private key is readable by others than its owner")
     absa = os.path.abspath(a)
     arm = os.path.join(absa, "hosts", "arm")
+
+    # Run again on its directory, certs keeps the CAs and issues the hosts' files anew.
+    def read(path):
+        with open(path, "rb") as f:
+            return f.read()
+    before = {p: read(os.path.join(a, p)) for p in ("identity_ca.pem", "permissions_ca.pem", "hosts/arm/identity.pem")}
+    st, so, se = run([PATCHPANEL, "certs", topology, "--out", a])
+    if st != 0 or not so.startswith(f"{a}: the CAs kept, credentials anew for 3 hosts (vision, control, arm)"):
+        fail(f"certs again: exit {st}, stdout {so!r}, stderr {se!r}")
+    after = {p: read(os.path.join(a, p)) for p in before}
+    if after["identity_ca.pem"] != before["identity_ca.pem"] or after["permissions_ca.pem"] != before["permissions_ca.pem"] \
+            or after["hosts/arm/identity.pem"] == before["hosts/arm/identity.pem"]:
+        fail("certs again: the CAs changed, or arm's certificate did not")
 
     def expect(what, line, env=None, security=a):
         st, _, se = run([PATCHPANEL, "node", topology, "--host", "arm", "--security", security, "--wait", "2"], env=env)
