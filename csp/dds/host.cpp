@@ -131,7 +131,7 @@ struct Host::Impl {
   std::optional<std::int64_t> epoch_sys;           // the leader's clock
   std::vector<std::int64_t> offsets, uncertainties;  // every host's: leader minus it
   bool leaving = false;  // send_bye() has been called
-  bool opened = false;   // open() made every writer and reader (before: nothing to say goodbye on)
+  bool opened = false;   // open() made every writer and reader (before: nothing to say goodbye on); log() reads it under refused_mutex
   struct Received {
     std::vector<float> transport_us;  // each DATA frame's, at most a million
     double modelled_ns = 0;           // summed
@@ -174,7 +174,8 @@ struct Host::Impl {
   std::function<void(const std::string&)>* on_lost = nullptr;
   std::function<void(const std::string&)>* on_refused = nullptr;
   std::mutex refused_mutex;
-  std::set<std::string> refused;  // the participants reported (GUID prefix), under refused_mutex
+  std::set<std::string> refused;  // the participants reported (their subjects), under refused_mutex
+  std::string open_log;           // Cyclone's lines while open() runs, for its refusal; under refused_mutex
   bool log_sink = false;          // Cyclone's log comes to log() (secured hosts)
   void log(const dds_log_data_t& d);
   // The entity `e`, or a refusal; one that security forbids names the permissions.
@@ -231,6 +232,14 @@ void trace_sink(void*, const dds_log_data_t*) {}
 
 void Host::Impl::log(const dds_log_data_t& d) {
   const LogLine l = read_log_line(std::string(d.message, d.size));
+  {
+    const std::lock_guard lock(refused_mutex);
+    // While the participant is made, Cyclone's reason goes into open()'s one line.
+    if (l.kind == LogLine::Kind::other && !opened) {
+      open_log += (open_log.empty() ? "" : "; ") + l.line;
+      return;
+    }
+  }
   if (l.kind == LogLine::Kind::other) std::fprintf(stderr, "%s\n", l.line.c_str());
   if (l.kind != LogLine::Kind::refusal) return;
   {
@@ -372,8 +381,12 @@ void Host::open() {
   m.participant = dds_create_participant(static_cast<dds_domainid_t>(config_.domain), pqos, nullptr);
   if (pqos) dds_delete_qos(pqos);
   // Never an unsecured participant in place of a secured one: a refusal ends the host.
-  check(m.participant, config_.security ? "creating the secured participant (the plugins refused the credentials)"
-                                        : "creating the participant");
+  if (m.participant < 0 && m.config.security) {
+    const std::lock_guard lock(m.refused_mutex);
+    throw std::runtime_error(fmt::format("Cyclone DDS: creating the secured participant: {}",
+                                         m.open_log.empty() ? dds_strretcode(-m.participant) : m.open_log));
+  }
+  check(m.participant, "creating the participant");
   const std::unique_ptr<dds_qos_t, void (*)(dds_qos_t*)> qos_owner(dds_create_qos(), dds_delete_qos);
   dds_qos_t* qos = qos_owner.get();
   dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_SECS(10));
@@ -400,7 +413,10 @@ void Host::open() {
     dds_delete_listener(l);
     m.readers[p] = m.allowed(reader, "creating a reader from " + peer, in_name, "subscribe to");
   }
+  const std::lock_guard lock(m.refused_mutex);
   m.opened = true;
+  // What Cyclone said while it was made, and did not refuse: shown now.
+  if (!m.open_log.empty()) std::fprintf(stderr, "%s\n", m.open_log.c_str());
 }
 
 Host::~Host() {

@@ -15,6 +15,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <algorithm>
 #include <memory>
 #include <vector>
 
@@ -99,8 +100,9 @@ void verify(X509* cert, X509* ca, const std::string& file, const std::string& ca
 }
 
 // The S/MIME document `file` verified against the permissions CA, as the access control
-// plugin does (PKCS7_verify with the CA as the only trusted certificate, text mode).
-void verify_signed(const std::string& file, const std::string& what, X509* ca, const std::string& ca_file) {
+// plugin does (PKCS7_verify with the CA as the only trusted certificate, text mode);
+// returns the signed text.
+std::string verify_signed(const std::string& file, const std::string& what, X509* ca, const std::string& ca_file) {
   Bio in = open(file, what);
   BIO* content = nullptr;
   Pkcs7 p7(SMIME_read_PKCS7(in.get(), &content));
@@ -114,6 +116,36 @@ void verify_signed(const std::string& file, const std::string& what, X509* ca, c
     refuse(file, fmt::format("the {} is not signed by the permissions CA ({}){}", what, ca_file,
                              why.empty() ? "" : ": " + why));
   }
+  char* p = nullptr;
+  const long n = BIO_get_mem_data(out.get(), &p);
+  return std::string(p, static_cast<std::size_t>(n));
+}
+
+// A distinguished name's parts ("CN=arm", "O=patchpanel"), sorted: the access control
+// plugin compares names so, whatever their order and separators (',' or '/').
+std::vector<std::string> name_parts(const std::string& name) {
+  std::vector<std::string> parts;
+  std::string part;
+  for (char c : name + ",") {
+    if (c == ',' || c == '/') {
+      while (!part.empty() && part.front() == ' ') part.erase(part.begin());
+      while (!part.empty() && part.back() == ' ') part.pop_back();
+      if (!part.empty()) parts.push_back(part);
+      part.clear();
+    } else {
+      part += c;
+    }
+  }
+  std::sort(parts.begin(), parts.end());
+  return parts;
+}
+
+std::string subject(X509* cert) {
+  Bio b(BIO_new(BIO_s_mem()));
+  X509_NAME_print_ex(b.get(), X509_get_subject_name(cert), 0, XN_FLAG_RFC2253);
+  char* p = nullptr;
+  const long n = BIO_get_mem_data(b.get(), &p);
+  return std::string(p, static_cast<std::size_t>(n));
 }
 
 // Where the libddsc this process runs is: the plugins are its siblings, or (Debian) in
@@ -190,7 +222,18 @@ void check_credentials(const Security& s) {
   const Cert permissions_ca = certificate(s.permissions_ca, "permissions CA");
   verify(permissions_ca.get(), permissions_ca.get(), s.permissions_ca, s.permissions_ca);
   verify_signed(s.governance, "governance", permissions_ca.get(), s.permissions_ca);
-  verify_signed(s.permissions, "permissions", permissions_ca.get(), s.permissions_ca);
+  // The permissions must grant this certificate's subject (those of another host are
+  // signed by the same CA, and the plugin's refusal says only "Subject name is invalid").
+  const std::string doc = verify_signed(s.permissions, "permissions", permissions_ca.get(), s.permissions_ca);
+  const std::string me = subject(cert.get());
+  const auto open_tag = doc.find("<subject_name>"), close_tag = doc.find("</subject_name>");
+  if (open_tag != std::string::npos && close_tag != std::string::npos && close_tag > open_tag) {
+    const std::string granted = doc.substr(open_tag + 14, close_tag - open_tag - 14);
+    if (name_parts(granted) != name_parts(me)) {
+      refuse(s.permissions, fmt::format("the permissions are for '{}', not for this host's certificate ('{}', {})", granted, me,
+                                        s.certificate));
+    }
+  }
 }
 
 void security_qos(dds_qos_t* qos, const Security& s) {
@@ -216,7 +259,10 @@ void security_qos(dds_qos_t* qos, const Security& s) {
 }
 
 LogLine read_log_line(std::string msg) {
+  // Without its trailing newline, and without the security exceptions' "(code: N)".
   while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' ')) msg.pop_back();
+  if (const auto code = msg.rfind("(code: "); code != std::string::npos && msg.back() == ')') msg.erase(code);
+  while (!msg.empty() && msg.back() == ' ') msg.pop_back();
   LogLine l;
   // Said of a secured participant seen while no local one may match it yet, or any
   // longer (one starting, or leaving after a refusal): what matters is the handshake's.
@@ -230,8 +276,6 @@ LogLine read_log_line(std::string msg) {
   }
   l.kind = LogLine::Kind::refusal;
   std::string why = msg;
-  if (const auto code = why.rfind("(code:"); code != std::string::npos) why.erase(code);
-  while (!why.empty() && why.back() == ' ') why.pop_back();
   if (const auto at = why.find("; subject: "); at != std::string::npos) {
     l.who = why.substr(at + 11);
     why.erase(at);

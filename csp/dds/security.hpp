@@ -67,10 +67,11 @@ struct LogLine {
   } kind = Kind::other;
   std::string line, who;
 };
-/// Reads Cyclone's message `msg` (its trailing newline and spaces ignored). A refusal
+/// Reads Cyclone's message `msg` (its trailing newline and spaces, and the security
+/// exceptions' "(code: N)", ignored). A refusal
 /// becomes "refused an unauthenticated participant (SUBJECT): Cyclone DDS: REASON",
 /// SUBJECT from the message's "; subject: ..." (else the whole message is `who`, and no
-/// parenthesis), without Cyclone's "(code: N)".
+/// parenthesis).
 LogLine read_log_line(std::string msg);
 
 }  // namespace csp::dds

@@ -46,4 +46,6 @@ TEST_CASE("a handshake's refusal in Cyclone's log becomes one line naming the su
   const LogLine other = csp::dds::read_log_line("data (SPDP, vendor 1.16): no/invalid payload\n");
   CHECK(other.kind == LogLine::Kind::other);
   CHECK(other.line == "data (SPDP, vendor 1.16): no/invalid payload");
+  CHECK(csp::dds::read_log_line("It is not allowed to create participant: Could not find domain 60 in governance(code: 141)\n").line ==
+        "It is not allowed to create participant: Could not find domain 60 in governance");
 }

@@ -229,6 +229,15 @@ def case_bad_input():
     swap(os.path.join(arm, "identity_key.pem"), os.path.join(b, "hosts", "arm", "identity_key.pem"))
     expect("another host's key", f"{prefix}{arm}/identity_key.pem: not the private key of the certificate {arm}/identity.pem")
     restore(os.path.join(arm, "identity_key.pem"))
+    swap(os.path.join(arm, "permissions.p7s"), os.path.join(a, "hosts", "vision", "permissions.p7s"))
+    expect("another host's permissions", f"{prefix}{arm}/permissions.p7s: the permissions are for 'CN=vision,O=patchpanel', "
+                                         f"not for this host's certificate ('CN=arm,O=patchpanel', {arm}/identity.pem)")
+    restore(os.path.join(arm, "permissions.p7s"))
+    st, _, se = run([PATCHPANEL, "node", hosts_file(67), "--host", "arm", "--security", a, "--wait", "2"])
+    line = ("patchpanel: host 'arm': Cyclone DDS: creating the secured participant: It is not allowed to create "
+            "participant: Could not find domain 67 in governance")
+    if (st, se.splitlines()) != (2, [line]):
+        fail(f"credentials of another domain: exit {st}, stderr {se!r}; expected {line!r}")
     os.remove(os.path.join(arm, "permissions.p7s"))
     expect("no permissions", f"{prefix}{arm}/permissions.p7s: cannot read the permissions: No such file or directory")
     shutil.copy(os.path.join(b, "hosts", "arm", "permissions.p7s"), os.path.join(arm, "permissions.p7s"))
