@@ -35,12 +35,16 @@ def run(args, timeout=60, env=None):
     return p.returncode, p.stdout.decode("utf-8", "replace"), p.stderr.decode("utf-8", "replace")
 
 
-def hosts_file(domain, security_dir=None, rename=None):
-    """The three-host juggler file in `domain`, with [security] if asked, hosts renamed."""
+def hosts_file(domain, security_dir=None, rename=None, lease_ms=None):
+    """The three-host juggler file in `domain`, with [security] if asked, hosts renamed,
+    another lease if asked."""
     with open(os.path.join(SOURCE, "topology", "yale_juggler_hosts.toml")) as f:
         text = f.read()
     text, n = re.subn(r"(?m)^domain = 17$", f"domain = {domain}", text)
     assert n == 1, "yale_juggler_hosts.toml: no 'domain = 17' line"
+    if lease_ms:
+        text, n = re.subn(r"(?m)^lease_ms = 50$", f"lease_ms = {lease_ms}", text)
+        assert n == 1, "yale_juggler_hosts.toml: no 'lease_ms = 50' line"
     for old, new in (rename or {}).items():
         text = text.replace(f'"{old}"', f'"{new}"')
     if security_dir:
@@ -80,9 +84,12 @@ def nodes(topology, security, wait=6, duration=2):
 
 
 def case_juggles():
-    """Test 1: the file's [security] turns it on; 20 s juggled with no drop, as unsecured."""
+    """Test 1: the file's [security] turns it on; 20 s juggled with no drop, as unsecured.
+    The lease is 200 ms, not the file's 50: with the machine's two cores shared (load 5
+    to 7), a secured host stalled past 50 ms and was taken for lost in 3 runs of 7
+    (docs/benchmarks.md); this test is about security, kill_* about leases."""
     secrets = os.path.join(WORK, "secrets")
-    topology = hosts_file(61, security_dir="secrets/")
+    topology = hosts_file(61, security_dir="secrets/", lease_ms=200)
     if not certs(topology, secrets):
         return
     out = os.path.join(WORK, "sec.json")
