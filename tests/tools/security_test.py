@@ -86,7 +86,7 @@ def nodes(topology, security, wait=6, duration=2):
 def case_juggles():
     """Test 1: the file's [security] turns it on; 20 s juggled with no drop, as unsecured.
     The lease is 200 ms, not the file's 50: with the machine's two cores shared (load 5
-    to 7), a secured host stalled past 50 ms and was taken for lost in 3 runs of 7
+    to 7), a secured host stalled past 50 ms and was taken for lost in 4 runs of 6
     (docs/benchmarks.md); this test is about security, kill_* about leases."""
     secrets = os.path.join(WORK, "secrets")
     topology = hosts_file(61, security_dir="secrets/", lease_ms=200)
