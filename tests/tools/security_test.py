@@ -62,9 +62,10 @@ def certs(topology, out, *extra):
     return st == 0
 
 
-def nodes(topology, security, wait=6, duration=2):
+def nodes(topology, security, wait=8, duration=2):
     """One node per host at once, each with its own credentials directory (None: no
-    security); {host: (exit status, stderr lines)}."""
+    security); {host: (exit status, stderr lines)}. A secured start takes about 0.7 s
+    more than an unsecured one, and seconds at load 5 (the machine is shared): 8 s."""
     procs = {}
     for h, d in security.items():
         args = [PATCHPANEL, "node", topology, "--host", h, "--wait", str(wait), "--duration", str(duration), "--quiet"]
@@ -117,7 +118,7 @@ def case_other_ca():
         what = "another CA" if arm else "no security"
         for h in ("vision", "control"):
             st, lines = got[h]
-            if st != 2 or lines[-1:] != [f"patchpanel: host 'arm' not seen within 6 s (from host '{h}')"]:
+            if st != 2 or lines[-1:] != [f"patchpanel: host 'arm' not seen within 8 s (from host '{h}')"]:
                 fail(f"arm with {what}: {h}: exit {st}, stderr {lines}")
             refused = [l for l in lines if "refused" in l]
             if arm and (len(refused) != 1 or not refused[0].startswith(
@@ -127,7 +128,7 @@ def case_other_ca():
             if len(lines) != (2 if arm else 1):
                 fail(f"arm with {what}: {h}: more than its lines: {lines}")
         st, lines = got["arm"]
-        if st != 2 or lines[-1:] != ["patchpanel: hosts 'vision', 'control' not seen within 6 s (from host 'arm')"]:
+        if st != 2 or lines[-1:] != ["patchpanel: hosts 'vision', 'control' not seen within 8 s (from host 'arm')"]:
             fail(f"arm with {what}: arm: exit {st}, stderr {lines}")
 
 
@@ -161,7 +162,7 @@ def case_denied():
             "topic 'pp_arm_control'")
     if got["arm"] != (2, [want]):
         fail(f"arm: {got['arm']}, expected exit 2 and {want!r}")
-    if got["control"] != (2, ["patchpanel: host 'arm' not seen within 6 s (from host 'control')"]):
+    if got["control"] != (2, ["patchpanel: host 'arm' not seen within 8 s (from host 'control')"]):
         fail(f"control: {got['control']}")
 
 
