@@ -108,7 +108,7 @@ if(TARGET csp_dds)
       COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/distributed_test.py ${c} $<TARGET_FILE:patchpanel> ${PROJECT_SOURCE_DIR})
     set_tests_properties("dds/distributed ${c}" PROPERTIES RESOURCE_LOCK dds RUN_SERIAL TRUE TIMEOUT 180)
   endforeach()
-  # DDS Security (issue 14): each case in a domain of its own (61 to 66); `wire` needs
+  # DDS Security (issue 14): each case in domains of its own (61 to 67); `wire` needs
   # root for its namespaces and tcpdump, and is skipped (77) where it cannot have them.
   foreach(c juggles other_ca denied expired bad_input wire)
     add_test(NAME "dds/security ${c}"
