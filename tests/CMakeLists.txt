@@ -117,8 +117,8 @@ set_tests_properties("topology/every broken file of the corpus gives its one lin
 if(TARGET csp_dds)
   add_executable(dds_peer dds/peer.cpp)
   target_link_libraries(dds_peer PRIVATE csp_dds)
-  add_executable(dds_tests main.cpp dds/remote_test.cpp)
-  target_link_libraries(dds_tests PRIVATE doctest::doctest Threads::Threads)
+  add_executable(dds_tests main.cpp dds/remote_test.cpp dds/security_test.cpp)
+  target_link_libraries(dds_tests PRIVATE csp_dds doctest::doctest Threads::Threads)
   target_compile_definitions(dds_tests PRIVATE DDS_PEER="$<TARGET_FILE:dds_peer>")
   add_dependencies(dds_tests dds_peer)
   doctest_discover_tests(dds_tests TEST_PREFIX "dds/" PROPERTIES RESOURCE_LOCK dds)
@@ -127,5 +127,12 @@ if(TARGET csp_dds)
     add_test(NAME "dds/distributed ${c}"
       COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/distributed_test.py ${c} $<TARGET_FILE:patchpanel> ${PROJECT_SOURCE_DIR})
     set_tests_properties("dds/distributed ${c}" PROPERTIES RESOURCE_LOCK dds RUN_SERIAL TRUE TIMEOUT 180)
+  endforeach()
+  # DDS Security (issue 14): each case in domains of its own (61 to 67); `wire` needs
+  # root for its namespaces and tcpdump, and is skipped (77) where it cannot have them.
+  foreach(c juggles other_ca denied expired bad_input wire)
+    add_test(NAME "dds/security ${c}"
+      COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/security_test.py ${c} $<TARGET_FILE:patchpanel> $<TARGET_FILE:dds_peer> ${PROJECT_SOURCE_DIR})
+    set_tests_properties("dds/security ${c}" PROPERTIES RESOURCE_LOCK dds RUN_SERIAL TRUE TIMEOUT 180 SKIP_RETURN_CODE 77)
   endforeach()
 endif()

@@ -217,7 +217,7 @@ std::string report(const std::string& out, const Plan& plan, const Table& runs, 
        }},
   };
   const std::string dir = out + "/plots";
-  std::vector<std::string> made;
+  std::vector<std::string> made, empty;
   if (!plan.axes.empty()) {
     std::filesystem::create_directories(dir);
     const Axis& x = plan.axes.front();
@@ -247,6 +247,12 @@ std::string report(const std::string& out, const Plan& plan, const Table& runs, 
                                  quoted(x.path + unit(x.path)));
     if (!numeric) gp += "set xtics rotate by -30\nset offsets 0.3, 0.3, 0, 0\n";
     for (const Plot& pl : plots) {
+      // A figure no run gave a value of (no apex counted in short runs) is not drawn.
+      const bool any = std::any_of(pts.begin(), pts.end(), [&](const Point& p) { return p.runs && std::isfinite(pl.y(p)[0]); });
+      if (!any) {
+        empty.push_back(pl.name);
+        continue;
+      }
       std::string dat = fmt::format("# {}: x, value, low, high; a block per series\n", pl.title);
       for (const std::string& s : series) {
         dat += fmt::format("# {}\n", s.empty() ? "all" : s);
@@ -290,6 +296,7 @@ std::string report(const std::string& out, const Plan& plan, const Table& runs, 
   }
   if (!critical_md.empty()) md += "## Critical values (bisection to 50 % success)\n\n" + critical_md + "\n";
   for (const std::string& m : made) md += fmt::format("![{}](plots/{}.png)\n\n", m, m);
+  if (!empty.empty()) md += fmt::format("(Not drawn, no run gave a value: {}.)\n\n", fmt::join(empty, ", "));
   if (!problem.empty()) md += fmt::format("(No plots: {}.)\n\n", problem);
   md += "## Points\n\n|";
   for (const Axis& a : plan.axes) md += fmt::format(" {} |", a.path);

@@ -131,6 +131,7 @@ struct Host::Impl {
   std::optional<std::int64_t> epoch_sys;           // the leader's clock
   std::vector<std::int64_t> offsets, uncertainties;  // every host's: leader minus it
   bool leaving = false;  // send_bye() has been called
+  bool opened = false;   // open() made every writer and reader (before: nothing to say goodbye on); log() reads it under refused_mutex
   struct Received {
     std::vector<float> transport_us;  // each DATA frame's, at most a million
     double modelled_ns = 0;           // summed
@@ -171,6 +172,20 @@ struct Host::Impl {
   void liveliness(std::size_t peer, const dds_liveliness_changed_status_t& st);
   std::function<void(const std::string&)>* on_stop = nullptr;
   std::function<void(const std::string&)>* on_lost = nullptr;
+  std::function<void(const std::string&)>* on_refused = nullptr;
+  std::mutex refused_mutex;
+  std::set<std::string> refused;  // the participants reported (their subjects), under refused_mutex
+  std::string open_log;           // Cyclone's lines while open() runs, for its refusal; under refused_mutex
+  bool log_sink = false;          // Cyclone's log comes to log() (secured hosts)
+  void log(const dds_log_data_t& d);
+  // The entity `e`, or a refusal; one that security forbids names the permissions.
+  dds_entity_t allowed(dds_entity_t e, const std::string& what, const std::string& topic, const char* verb) {
+    if (e == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY && config.security) {
+      throw std::runtime_error(fmt::format("access denied: its permissions ({}) do not allow it to {} topic '{}'",
+                                           config.security->permissions, verb, topic));
+    }
+    return check(e, what);
+  }
 };
 
 namespace {
@@ -205,7 +220,34 @@ void on_liveliness(dds_entity_t reader, const dds_liveliness_changed_status_t st
   ctx->host->liveliness(ctx->peer, st);
 }
 
+// Cyclone's log of a secured host: a participant refused in the handshake is reported
+// once in one line, naming its certificate's subject (Cyclone repeats the handshake
+// every second and says so each time); anything else goes to stderr as a line.
+void log_sink(void* arg, const dds_log_data_t* d) { static_cast<Host::Impl*>(arg)->log(*d); }
+// Cyclone's trace (it writes some of the handshake's refusals there too, to stderr by
+// default); no tracing is configured, and what matters came to log_sink.
+void trace_sink(void*, const dds_log_data_t*) {}
+
 }  // namespace
+
+void Host::Impl::log(const dds_log_data_t& d) {
+  const LogLine l = read_log_line(std::string(d.message, d.size));
+  {
+    const std::lock_guard lock(refused_mutex);
+    // While the participant is made, Cyclone's reason goes into open()'s one line.
+    if (l.kind == LogLine::Kind::other && !opened) {
+      open_log += (open_log.empty() ? "" : "; ") + l.line;
+      return;
+    }
+  }
+  if (l.kind == LogLine::Kind::other) std::fprintf(stderr, "%s\n", l.line.c_str());
+  if (l.kind != LogLine::Kind::refusal) return;
+  {
+    const std::lock_guard lock(refused_mutex);
+    if (!refused.insert(l.who).second) return;
+  }
+  if (on_refused && *on_refused) (*on_refused)(l.line);
+}
 
 void Host::Impl::receive(std::size_t peer, const patchpanel_Frame& f) {
   const std::span<const std::uint8_t> payload(f.payload._buffer, f.payload._length);
@@ -307,6 +349,7 @@ Host::Host(HostConfig c) : impl_(std::make_unique<Impl>()), config_(std::move(c)
   m.config = config_;
   m.on_stop = &on_stop;
   m.on_lost = &on_lost;
+  m.on_refused = &on_refused;
   const std::size_t n = config_.hosts.size();
   m.peers.resize(n);
   m.writers.assign(n, 0);
@@ -316,12 +359,36 @@ Host::Host(HostConfig c) : impl_(std::make_unique<Impl>()), config_(std::move(c)
 void Host::open() {
   Impl& m = *impl_;
   const std::size_t n = config_.hosts.size();
+  // Secured: the credentials and the plugins first, before anything of DDS exists; and
+  // Cyclone's log to log_sink() before the domain exists (it takes the sink then).
+  if (config_.security) {
+    Security& s = *m.config.security;
+    if (s.plugins.empty()) s.plugins = find_plugins();
+    check_credentials(s);
+    dds_set_log_sink(log_sink, &m);
+    dds_set_trace_sink(trace_sink, nullptr);
+    m.log_sink = true;
+  }
   const std::string xml = cyclone_config(config_);
   m.domain = check(dds_create_domain(static_cast<dds_domainid_t>(config_.domain), xml.c_str()),
                    fmt::format("creating domain {} on {}", config_.domain, config_.addresses[config_.self]));
-  m.participant = check(dds_create_participant(static_cast<dds_domainid_t>(config_.domain), nullptr, nullptr),
-                        "creating the participant");
-  dds_qos_t* qos = dds_create_qos();
+  dds_qos_t* pqos = nullptr;
+  if (m.config.security) {
+    const Security& s = *m.config.security;
+    pqos = dds_create_qos();
+    security_qos(pqos, s);
+  }
+  m.participant = dds_create_participant(static_cast<dds_domainid_t>(config_.domain), pqos, nullptr);
+  if (pqos) dds_delete_qos(pqos);
+  // Never an unsecured participant in place of a secured one: a refusal ends the host.
+  if (m.participant < 0 && m.config.security) {
+    const std::lock_guard lock(m.refused_mutex);
+    throw std::runtime_error(fmt::format("Cyclone DDS: creating the secured participant: {}",
+                                         m.open_log.empty() ? dds_strretcode(-m.participant) : m.open_log));
+  }
+  check(m.participant, "creating the participant");
+  const std::unique_ptr<dds_qos_t, void (*)(dds_qos_t*)> qos_owner(dds_create_qos(), dds_delete_qos);
+  dds_qos_t* qos = qos_owner.get();
   dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_SECS(10));
   dds_qset_history(qos, DDS_HISTORY_KEEP_ALL, 0);
   dds_qset_durability(qos, DDS_DURABILITY_VOLATILE);
@@ -331,25 +398,34 @@ void Host::open() {
   for (std::size_t p = 0; p < n; ++p) {
     if (p == config_.self) continue;
     const std::string& peer = config_.hosts[p];
-    const dds_entity_t out = check(dds_create_topic(m.participant, &patchpanel_Frame_desc, topic_name(self, peer).c_str(), nullptr, nullptr),
-                                   "creating topic " + topic_name(self, peer));
-    const dds_entity_t in = check(dds_create_topic(m.participant, &patchpanel_Frame_desc, topic_name(peer, self).c_str(), nullptr, nullptr),
-                                  "creating topic " + topic_name(peer, self));
-    m.writers[p] = check(dds_create_writer(m.participant, out, qos, nullptr), "creating a writer to " + peer);
+    const std::string out_name = topic_name(self, peer), in_name = topic_name(peer, self);
+    const dds_entity_t out = m.allowed(dds_create_topic(m.participant, &patchpanel_Frame_desc, out_name.c_str(), nullptr, nullptr),
+                                       "creating topic " + out_name, out_name, "publish on");
+    const dds_entity_t in = m.allowed(dds_create_topic(m.participant, &patchpanel_Frame_desc, in_name.c_str(), nullptr, nullptr),
+                                      "creating topic " + in_name, in_name, "subscribe to");
+    m.writers[p] = m.allowed(dds_create_writer(m.participant, out, qos, nullptr), "creating a writer to " + peer, out_name, "publish on");
     m.contexts.push_back(std::make_unique<ReaderContext>(ReaderContext{&m, p}));
     dds_listener_t* l = dds_create_listener(m.contexts.back().get());
     dds_lset_data_available(l, on_data);
     dds_lset_liveliness_changed(l, on_liveliness);
     g_handover.fetch_add(1, std::memory_order_release);
-    m.readers[p] = check(dds_create_reader(m.participant, in, qos, l), "creating a reader from " + peer);
+    const dds_entity_t reader = dds_create_reader(m.participant, in, qos, l);
     dds_delete_listener(l);
+    m.readers[p] = m.allowed(reader, "creating a reader from " + peer, in_name, "subscribe to");
   }
-  dds_delete_qos(qos);
+  const std::lock_guard lock(m.refused_mutex);
+  m.opened = true;
+  // What Cyclone said while it was made, and did not refuse: shown now.
+  if (!m.open_log.empty()) std::fprintf(stderr, "%s\n", m.open_log.c_str());
 }
 
 Host::~Host() {
   // Deleting the domain deletes everything in it; the listeners stop first.
   if (impl_->domain > 0) dds_delete(impl_->domain);
+  if (impl_->log_sink) {
+    dds_set_log_sink(nullptr, nullptr);
+    dds_set_trace_sink(nullptr, nullptr);
+  }
   (void)g_handover.load(std::memory_order_acquire);
 }
 
@@ -505,12 +581,14 @@ std::chrono::steady_clock::time_point Host::start(std::chrono::milliseconds wait
 }
 
 void Host::send_stop() {
+  if (!impl_->opened) return;
   for (std::size_t p = 0; p < config_.hosts.size(); ++p) {
     if (p != config_.self) impl_->write_host(p, Kind::stop, 0);
   }
 }
 
 void Host::send_bye() {
+  if (!impl_->opened) return;  // open() failed: no peer has seen this host
   {
     // From now on a peer that goes is no loss: this host's run is over too (the hosts
     // end together, and one busy writing its records may miss a lease).

@@ -87,11 +87,15 @@ def case_grid():
         expect = sum(1 for row in mine if row[drops] == "0") / len(mine)
         if abs(float(point[5]) - expect) > 1e-9:
             fail(f"point {point[0]}: success rate {point[5]}, its runs say {expect}")
-    for name in ["success_rate", "longest_run", "apex_height_bias", "apex_height_rms", "estimates"]:
+    report = open(os.path.join(out, "report.md")).read()
+    for name in ["success_rate", "longest_run", "estimates"]:
         png = os.path.join(out, "plots", name + ".png")
         if not os.path.exists(png) or read(png)[:8] != b"\x89PNG\r\n\x1a\n" or os.path.getsize(png) < 5000:
             fail(f"no plot {png}")
-    report = open(os.path.join(out, "report.md")).read()
+    # 3 s runs count no apex (only those after the 20th impact): no apex figure, and the report says so.
+    if os.path.exists(os.path.join(out, "plots", "apex_height_bias.png")) or \
+            "(Not drawn, no run gave a value: apex_height_bias, apex_height_rms.)" not in report:
+        fail("a plot of apex errors from runs that counted no apex")
     if "![success_rate](plots/success_rate.png)" not in report or "patchpanel sweep" not in report:
         fail("report.md does not embed the plots or the command")
     # A row is what `patchpanel run` gives for its point and seed (the last one: 20 ms, off, seed 2).
@@ -102,9 +106,12 @@ def case_grid():
         return fail(f"run --set: exit {rc}: {se.strip()}")
     s = json.load(open(summary))
     last = body[-1]
-    for col in ["impacts", "drops", "longest_run_impacts", "apex_height_error_rms_m"]:
+    for col in ["impacts", "drops", "longest_run_impacts", "apexes_counted"]:
         if float(last[head.index(col)]) != float(s[col]):
             fail(f"row 7 {col} = {last[head.index(col)]}, but run gives {s[col]}")
+    # No apex counted: no apex error in the row (the summary's 0 is not a measurement).
+    if s["apexes_counted"] == 0 and last[head.index("apex_height_error_rms_m")] != "":
+        fail("row 7 has an apex error from a run that counted no apex")
     if float(last[head.index("load.00")]) != float(s["processor_load"]["00"]):
         fail("row 7's load of 00 differs from run's")
     # --zip pairs the --set axes; the predictor is a grid axis over the pairs.
