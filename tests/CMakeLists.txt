@@ -91,7 +91,8 @@ set(sweep_cases
   "determinism:sweep gives the same tables whatever --jobs, and three shards under GNU parallel merge to the one-job sweep"
   "resume:sweep keeps every finished row on Ctrl-C and --resume finishes it as if run whole"
   "bad_input:sweep refuses a bad --set, --zip, --shard or --critical in one line before any run"
-  "critical:sweep --critical bisects a link's latency to one step, its bracket borne out by the rows")
+  "critical:sweep --critical bisects a link's latency to one step, its bracket borne out by the rows"
+  "critical_known:sweep --critical finds the latency the actuator's watchdog allows, known from the 1 kHz loop's timing")
 foreach(c IN LISTS sweep_cases)
   string(REPLACE ":" ";" parts "${c}")
   list(GET parts 0 id)

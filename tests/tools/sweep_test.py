@@ -278,6 +278,25 @@ def case_critical():
         fail(f"the printed line: {line[0]!r}")
 
 
+def case_critical_known():
+    """The bisection on the juggler where the answer follows from its timing. Joint 2's
+    actuator zeroes its torque when the newest command is older than its watchdog W
+    (nodes/juggler.cpp); 10 and the actuator tick together at 1 kHz, and a command leaves
+    10 a little after its tick. With a pure delay L on their link (pipelined), the newest
+    command at an actuator tick is floor(L / 1 ms) + 1 ticks old, and a bit: the arm loses
+    joint 2, and the ball, once floor(L) + 1 > W. So the critical latency, to a step of
+    0.1 ms, is (ceil(W) - 1) ms: 1.0 ms for W = 1.5, 2.0 ms for W = 2.5 (the link as such
+    holds to 3 ms: docs/latency.md)."""
+    for w, critical in (("1.5", 1000), ("2.5", 2000)):
+        out = os.path.join(WORK, f"known-{w}")
+        rc, so, se = sweep(["--set", "link[10:2-a2:0].mode=pipelined", "--set", "link[10:2-a2:0].latency_us=0:3000:100",
+                            "--set", f"process[actuator2].watchdog_ms={w}", "--critical", "--seeds", "2", "--duration", "6",
+                            "--jobs", "2"], out)
+        want = f"critical link[10:2-a2:0].latency_us = {critical} (success 100 % at {critical - 100}, 0 % at {critical})"
+        if rc != 0 or so.splitlines()[:1] != [want]:
+            fail(f"watchdog {w} ms: exit {rc}, printed {so.splitlines()[:1]}, expected {want!r} ({se.strip()})")
+
+
 def main():
     global PATCHPANEL, SOURCE, WORK
     case, PATCHPANEL, SOURCE = sys.argv[1], os.path.abspath(sys.argv[2]), os.path.abspath(sys.argv[3])
