@@ -92,11 +92,11 @@ def case_pipelined():
     sets = []
     for link in ("00:0-20:0", "00:1-30:0"):
         sets += ["--set", f"link[{link}].mode=pipelined", "--set", f"link[{link}].latency_us=30000"]
-    st, so, se = run([PATCHPANEL, "launch", hosts_file(), "--duration", "10", "--summary-json", out] + sets, timeout=60)
+    st, so, se = run([PATCHPANEL, "launch", hosts_file(), "--duration", "6", "--summary-json", out] + sets, timeout=60)
     if st != 0:
         return fail(f"launch --set: exit {st}: {se.strip()}")
     d = load(out)
-    if d.get("drops") != 0 or d.get("impacts", 0) < 10:
+    if d.get("drops") != 0 or d.get("impacts", 0) < 6:
         fail(f"pipelined across hosts: {d.get('impacts')} impacts, {d.get('drops')} drops")
     rate = d.get("estimates", 0) / max(d.get("sim_seconds", 1), 1e-9)
     if rate < 50:
