@@ -123,9 +123,7 @@ void ChannelCore::poison() {
     // On a pipelined link every message not taken is dropped, and a writer waiting for
     // room fails (one whose message has left the line has completed).
     reader_kernel_->post([this] {
-      if (pipe_) pipe_poison_reader_side();
-      reader_kernel_->cancel(&arrival_);
-      arrived_ = false;
+      drop_untaken();
       wake_poisoned(reader_);
       writer_kernel_->post([this] {
         if (pipe_) pipe_->writer_waits = false;
@@ -138,14 +136,12 @@ void ChannelCore::poison() {
   if (pipe_) {
     // Every message not yet taken is dropped; a write whose message has left the line
     // has completed (its resumption is due), one waiting for room in the window fails.
-    pipe_poison_reader_side();
+    drop_untaken();
     pipe_->writer_waits = false;
   } else if (link_ && !ack_.scheduled()) {
     // A message the reader has taken is delivered: its acknowledgement still completes
     // the write. Only a message not yet taken is dropped, and its write fails.
-    Kernel& k = link_->end(0).kernel();
-    k.cancel(&arrival_);
-    arrived_ = false;
+    drop_untaken();
   }
   wake_poisoned(reader_);
   if (!ack_.scheduled()) wake_poisoned(writer_);
@@ -306,11 +302,13 @@ void ChannelCore::pipe_room() {
   }
 }
 
-void ChannelCore::pipe_poison_reader_side() {
+void ChannelCore::drop_untaken() {
   reader_side().cancel(&arrival_);
-  pipe_->flights.clear();
-  pipe_->arrived = 0;
   arrived_ = false;
+  if (pipe_) {
+    pipe_->flights.clear();
+    pipe_->arrived = 0;
+  }
 }
 
 void ChannelCore::acknowledge() {
@@ -368,9 +366,7 @@ void ChannelCore::decide_remote_poison() {
   if (poisoned_.exchange(true, std::memory_order_acq_rel)) return;
   // A message not yet taken is dropped; the writer's host hears the decision after the
   // acknowledgement of any message taken before (one stream, in order).
-  if (pipe_) pipe_poison_reader_side();
-  reader_kernel_->cancel(&arrival_);
-  arrived_ = false;
+  drop_untaken();
   wake_poisoned(reader_);
   remote_->poison();
 }

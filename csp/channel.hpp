@@ -236,8 +236,9 @@ class ChannelCore {
   void pipe_taken();
   // Pipelined, the writer's side: a message was taken; sends a waiting writer's value.
   void pipe_room();
-  // Pipelined, either side: poison drops what was not taken; a writer waiting for room fails.
-  void pipe_poison_reader_side();
+  // The reader's side, on poison: drops every message not yet taken (on a pipelined
+  // link all those on their way), cancelling the arrival due.
+  void drop_untaken();
   // Pipelined: sends the value of the writer waiting for room (Channel<T> knows its type).
   virtual void send_waiting() = 0;
   // Pipelined: puts an encoded message on the line; the writer resumes when it has left.

@@ -20,6 +20,7 @@
 #include <memory>
 
 #include "csp/dds/host.hpp"
+#include "csp/dds/openssl.hpp"
 #include "nodes/juggler.hpp"
 #include "juggle.hpp"
 
@@ -29,14 +30,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
-template <class T, void (*Free)(T*)>
-struct Deleter {
-  void operator()(T* p) const { Free(p); }
-};
-using Bio = std::unique_ptr<BIO, Deleter<BIO, BIO_free_all>>;
-using Cert = std::unique_ptr<X509, Deleter<X509, X509_free>>;
-using Key = std::unique_ptr<EVP_PKEY, Deleter<EVP_PKEY, EVP_PKEY_free>>;
-using Pkcs7 = std::unique_ptr<PKCS7, Deleter<PKCS7, PKCS7_free>>;
+using csp::dds::openssl::Bio;
+using csp::dds::openssl::Cert;
+using csp::dds::openssl::Key;
+using csp::dds::openssl::Pkcs7;
 
 // A failure of OpenSSL itself (not of the input): the call and OpenSSL's words.
 [[noreturn]] void failed(const char* call) {

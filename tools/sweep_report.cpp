@@ -136,7 +136,7 @@ std::string quoted(const std::string& s) {
   std::string q = "\"";
   for (char c : s) {
     if (c == '"' || c == '\\') q += '\\';
-    q += c == '_' ? '_' : c;
+    q += c;
   }
   return q + "\"";
 }

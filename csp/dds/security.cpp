@@ -19,20 +19,18 @@
 #include <memory>
 #include <vector>
 
+#include "csp/dds/openssl.hpp"
+
 namespace csp::dds {
 
 namespace {
 
-template <class T, void (*Free)(T*)>
-struct Deleter {
-  void operator()(T* p) const { Free(p); }
-};
-using Bio = std::unique_ptr<BIO, Deleter<BIO, BIO_free_all>>;
-using Cert = std::unique_ptr<X509, Deleter<X509, X509_free>>;
-using Key = std::unique_ptr<EVP_PKEY, Deleter<EVP_PKEY, EVP_PKEY_free>>;
-using Store = std::unique_ptr<X509_STORE, Deleter<X509_STORE, X509_STORE_free>>;
-using StoreCtx = std::unique_ptr<X509_STORE_CTX, Deleter<X509_STORE_CTX, X509_STORE_CTX_free>>;
-using Pkcs7 = std::unique_ptr<PKCS7, Deleter<PKCS7, PKCS7_free>>;
+using openssl::Bio;
+using openssl::Cert;
+using openssl::Key;
+using openssl::Store;
+using openssl::StoreCtx;
+using openssl::Pkcs7;
 
 // OpenSSL's last error, in its own words ("" when it left none).
 std::string openssl_error() {
