@@ -486,6 +486,18 @@ std::chrono::steady_clock::time_point Host::start(std::chrono::milliseconds wait
         if (p == self) continue;
         const auto& peer = m.peers[p];
         if (peer.hello && peer.fingerprint != fp) {
+          // The peer must hear it too: it may have this host's HELLO already (so it will not
+          // see a mismatch of its own) or not yet have heard from this host at all.
+          // A HELLO sent before the peer's reader knows this writer may be lost: a few, 100 ms
+          // apart, once matched.
+          lock.unlock();
+          for (int i = 0; i < 5; ++i) {
+            if (matched(p)) {
+              m.write_host(p, Kind::hello, 1, 0, fp_bytes);
+              (void)dds_wait_for_acks(m.writers[p], DDS_MSECS(100));
+            }
+            std::this_thread::sleep_for(std::chrono::milliseconds(100));
+          }
           throw StartError(fmt::format("host '{}' runs a different topology ({}) than this one ({})", config_.hosts[p],
                                        peer.fingerprint, fp));
         }
