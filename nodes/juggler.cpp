@@ -75,10 +75,20 @@ Process plant_process(std::vector<Out<FieldScene>> fields, std::vector<Out<Joint
     if (rising && ball.v.z() <= 0) {  // the apex after an impact
       rising = false;
       rec.apexes.push_back({now_s(now), ball.p, rec.impacts - 1, rec.run_impacts > 20});
+      // A hit or a miss: the rise from the contact against the rise commanded.
+      const double contact_z = plant.impacts().back().ball_m.z();
+      const double commanded = sc.plant.target_apex_m.z() - contact_z;
+      if (commanded > 0 && std::abs(ball.p.z() - sc.plant.target_apex_m.z()) <= sc.hit_tolerance * commanded) {
+        ++rec.hits;
+        rec.longest_run_hits = std::max(rec.longest_run_hits, ++rec.run_hits);
+      } else {
+        rec.run_hits = 0;
+      }
     }
     if (!serve_at && plant.dropped()) {
       ++rec.drops;
       rec.run_impacts = 0;
+      rec.run_hits = 0;
       serve_at = now_s(now) + sc.reserve_after_s;
     }
     if (serve_at && now_s(now) >= *serve_at) {

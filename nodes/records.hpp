@@ -47,6 +47,12 @@ struct PlantRecord {
   std::uint64_t drops = 0;
   std::uint64_t run_impacts = 0;  // impacts since the last serve
   std::uint64_t longest_run_impacts = 0;
+  // A hit: an impact after which the ball rises to within the scenario's hit_tolerance of
+  // the commanded rise (from the contact to the target apex height). A run of hits ends
+  // at a miss or a drop.
+  std::uint64_t hits = 0;
+  std::uint64_t run_hits = 0;
+  std::uint64_t longest_run_hits = 0;
   std::vector<std::pair<double, sim::Vec3>> trajectory;  // ball positions for the picture
   double trajectory_until_s = 60;                        // keeps this many seconds
   double last_t_s = 0;

@@ -60,7 +60,7 @@ Scenario scenario_from(const topology::Topology& t, std::uint64_t seed) {
   const toml::table& sc = t.scenario;
   topology::check_keys(sc,
                        {"target_apex_m", "ball_start_m", "ball_velocity_m_s", "paddle_noise_rad", "gravity_tilt_rad",
-                        "pixel_noise", "reserve_after_s", "perturbations", "home_q"},
+                        "pixel_noise", "reserve_after_s", "hit_tolerance", "perturbations", "home_q"},
                        t.file, "[scenario]");
   sim::PlantParams& p = s.plant;
   p.seed = seed;
@@ -72,6 +72,7 @@ Scenario scenario_from(const topology::Topology& t, std::uint64_t seed) {
   s.ball_start_m = vec3(sc, "ball_start_m", p.target_apex_m, all(-10), all(10), t);
   s.ball_velocity_m_s = vec3(sc, "ball_velocity_m_s", sim::Vec3::Zero(), all(-100), all(100), t);
   s.reserve_after_s = number(sc, "reserve_after_s", s.reserve_after_s, 0, 1e6, t);
+  s.hit_tolerance = number(sc, "hit_tolerance", s.hit_tolerance, 0.01, 1, t);
   if (const toml::node* n = sc.get("perturbations")) {
     const toml::array* a = n->as_array();
     if (!a) {

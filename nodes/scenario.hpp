@@ -24,6 +24,7 @@ struct Scenario {
   sim::Vec3 ball_velocity_m_s{0, 0, 0};
   sim::Joints home_q{0, 0, 0};            // filled from the target by default
   double reserve_after_s = 1.0;           // a dropped ball is served again after this
+  double hit_tolerance = 0.25;            // a hit rises to the target within this fraction of the rise
   std::vector<Perturbation> perturbations;
 };
 

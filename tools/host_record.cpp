@@ -101,6 +101,9 @@ ordered_json plant_json(const nodes::PlantRecord& p) {
   j["drops"] = p.drops;
   j["run_impacts"] = p.run_impacts;
   j["longest_run_impacts"] = p.longest_run_impacts;
+  j["hits"] = p.hits;
+  j["run_hits"] = p.run_hits;
+  j["longest_run_hits"] = p.longest_run_hits;
   j["last_t_s"] = p.last_t_s;
   ordered_json apexes = ordered_json::array();
   for (const auto& a : p.apexes) apexes.push_back({a.t_s, a.p.x(), a.p.y(), a.p.z(), a.impact, a.in_run_after_20 ? 1 : 0});
@@ -124,6 +127,9 @@ void read_plant(const Reader& r, const json& j, const std::string& w, nodes::Pla
   p.drops = r.count(j, w, "drops");
   p.run_impacts = r.count(j, w, "run_impacts");
   p.longest_run_impacts = r.count(j, w, "longest_run_impacts");
+  p.hits = r.count(j, w, "hits");
+  p.run_hits = r.count(j, w, "run_hits");
+  p.longest_run_hits = r.count(j, w, "longest_run_hits");
   p.last_t_s = r.number(j, w, "last_t_s");
   r.tuples(r.array(j, w, "apexes"), w + ".apexes", 6, [&](const std::vector<double>& x, const json& e) {
     if (!e[4].is_number_unsigned()) r.fail(w + ".apexes", "an impact index is not a whole number");

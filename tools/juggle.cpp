@@ -178,8 +178,8 @@ int run(const RunOptions& o) {
     if (!plant) return;
     const std::lock_guard lock(plant->mutex);
     const ApexStats s = apex_stats(*plant, {target.x(), target.y(), target.z()});
-    fmt::print(stderr, "{}t = {:.0f} / {:.0f} s: {} impacts, {} drops, longest run {}, apex error {:.1f} cm rms, {:.0f}x real time{}",
-               tty ? "\r" : "", t, o.duration_s, plant->impacts, plant->drops, plant->longest_run_impacts, s.height_rms * 100,
+    fmt::print(stderr, "{}t = {:.0f} / {:.0f} s: {} impacts, {} hits, {} drops, longest run {} hits, apex error {:.1f} cm rms, {:.0f}x real time{}",
+               tty ? "\r" : "", t, o.duration_s, plant->impacts, plant->hits, plant->drops, plant->longest_run_hits, s.height_rms * 100,
                t / std::max(1e-9, wall()), tty ? "  " : "\n");
   };
   double t_end = o.duration_s;
@@ -359,8 +359,8 @@ int trials(const TrialOptions& o) {
     steady += ok;
     const sim::Vec3& b = run->scenario.ball_start_m;
     const sim::Vec3& v = run->scenario.ball_velocity_m_s;
-    fmt::print("trial {:3}: start ({:.3f}, {:.3f}, {:.3f}) m, ({:+.2f}, {:+.2f}, {:+.2f}) m/s: {} impacts, {} drops: {}\n", i,
-               b.x(), b.y(), b.z(), v.x(), v.y(), v.z(), r.impacts, r.drops, ok ? "steady" : "NOT steady");
+    fmt::print("trial {:3}: start ({:.3f}, {:.3f}, {:.3f}) m, ({:+.2f}, {:+.2f}, {:+.2f}) m/s: {} impacts, {} hits, {} drops: {}\n", i,
+               b.x(), b.y(), b.z(), v.x(), v.y(), v.z(), r.impacts, r.hits, r.drops, ok ? "steady" : "NOT steady");
   }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   fmt::print("{} of {} trials ({:.0f} %) reached steady juggling within 20 impacts ({:.1f} s wall)\n", steady, o.trials,

@@ -208,6 +208,8 @@ ordered_json Merge::summary() const {
   j["impacts"] = r.impacts;
   j["drops"] = r.drops;
   j["longest_run_impacts"] = r.longest_run_impacts;
+  j["hits"] = r.hits;
+  j["longest_run_hits"] = r.longest_run_hits;
   j["apex_height_error_rms_m"] = s.height_rms;
   j["apex_horizontal_error_rms_m"] = s.horizontal_rms;
   j["apex_height_error_mean_m"] = s.height_mean;
@@ -339,10 +341,10 @@ std::string Merge::report() const {
   bool interrupted = false;
   for (const HostRecord& h : hosts_) interrupted = interrupted || h.interrupted;
   const double t_end = sim_seconds(), wall_s = wall_seconds();
-  return fmt::format("{}: {:.0f} s simulated in {:.1f} s ({:.0f}x real time){}: {} impacts, {} drops, longest run {} impacts; "
+  return fmt::format("{}: {:.0f} s simulated in {:.1f} s ({:.0f}x real time){}: {} impacts, {} hits, {} drops, longest run {} hits; "
                      "apex error {:.1f} cm rms in height, {:.1f} cm horizontally (after the first 20 impacts of each run)",
-                     hosts_.front().name, t_end, wall_s, t_end / wall_s, interrupted ? ", interrupted" : "", r.impacts, r.drops,
-                     r.longest_run_impacts, s.height_rms * 100, s.horizontal_rms * 100);
+                     hosts_.front().name, t_end, wall_s, t_end / wall_s, interrupted ? ", interrupted" : "", r.impacts, r.hits,
+                     r.drops, r.longest_run_hits, s.height_rms * 100, s.horizontal_rms * 100);
 }
 
 int write_outputs(const Merge& m, Output& summary, Output& figure, Output& log,

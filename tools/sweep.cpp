@@ -83,7 +83,7 @@ std::vector<std::string> row_of(const Plan& plan, std::size_t run, const std::st
   const auto& j = *s;
   // A run that counted no apex has no apex error (the summary's 0 is not a measurement).
   const bool apexes = j.value("apexes_counted", 0) > 0;
-  for (const char* k : {"impacts", "drops", "longest_run_impacts", "apexes_counted"}) r.push_back(field(j.value(k, nlohmann::json())));
+  for (const char* k : {"impacts", "drops", "longest_run_impacts", "hits", "longest_run_hits", "apexes_counted"}) r.push_back(field(j.value(k, nlohmann::json())));
   for (const char* k : {"apex_height_error_mean_m", "apex_height_error_rms_m", "apex_horizontal_error_rms_m"}) {
     r.push_back(apexes ? field(j.value(k, nlohmann::json())) : "");
   }

@@ -185,6 +185,8 @@ std::vector<std::string> metric_columns(const Plan& p) {
   std::vector<std::string> m = {"impacts",
                                 "drops",
                                 "longest_run_impacts",
+                                "hits",
+                                "longest_run_hits",
                                 "apexes_counted",
                                 "apex_height_error_mean_m",
                                 "apex_height_error_rms_m",

@@ -20,9 +20,9 @@ struct Juggle {
   std::unique_ptr<nodes::JugglerRun> run = std::make_unique<nodes::JugglerRun>();
   csp::Kernel k{1};
   std::unique_ptr<topology::Network> net;
-  explicit Juggle(std::uint64_t seed = 1) {
+  explicit Juggle(std::uint64_t seed = 1, const std::vector<topology::Setting>& settings = {}) {
     nodes::register_juggler(registry);
-    topo = topology::load(PATCHPANEL_SOURCE_DIR "/topology/yale_juggler.toml", registry);
+    topo = topology::load(PATCHPANEL_SOURCE_DIR "/topology/yale_juggler.toml", registry, settings);
     run->scenario = nodes::scenario_from(topo, seed);
     net = std::make_unique<topology::Network>(k, topo, registry, run.get());
   }
@@ -52,6 +52,25 @@ TEST_CASE("a short closed-loop run keeps juggling near its target apex") {
   }
   CHECK(worst < 0.05);
   CHECK(j.run->records.loggers.at("logger").estimates > 1000);  // the vision pipeline delivered ~60 estimates a second
+}
+
+TEST_CASE("hits count impacts that send the ball to its target, not a ball bouncing on a paddle at rest") {
+  // Vision starved (both cameras' links to 00 take 1000 s): the mirror law never has an
+  // estimate, the arm holds its home pose and the ball bounces lower and lower on it.
+  Juggle still(1, {topology::setting("link[00:0-20:0].latency_us=1000000000"),
+                   topology::setting("link[00:1-30:0].latency_us=1000000000")});
+  still.k.run_until(csp::from_seconds(20));
+  const nodes::PlantRecord& r = *still.run->records.plant();
+  MESSAGE("arm at rest: impacts ", r.impacts, ", hits ", r.hits);
+  CHECK(r.impacts > 50);
+  CHECK(r.hits == 0);
+  CHECK(r.longest_run_hits == 0);
+  // Juggling: every impact after the first (the ball is served at rest at the apex) is a hit.
+  Juggle j;
+  j.k.run_until(csp::from_seconds(20));
+  const nodes::PlantRecord& p = *j.run->records.plant();
+  CHECK(p.hits + 1 >= p.impacts);
+  CHECK(p.longest_run_hits == p.hits);
 }
 
 TEST_CASE("on the wall clock the network juggles with every processor on a thread of its own") {
