@@ -144,6 +144,9 @@ Process pixel_processor(In<FieldScene> field, In<ImageCentroid> hint_in, Out<Ima
   const double radius = run->scenario.plant.ball.radius_m;
   std::optional<ImageCentroid> last;
   cv::Mat window_pixels;  // reused field after field
+  // The sensor noise of a field: from the run's seed, the field and the camera.
+  const std::uint64_t seed_base = run->scenario.plant.seed * 0x9E3779B97F4A7C15ull;
+  auto noise_seed = [&](std::uint64_t field) { return seed_base ^ (field * 2 + camera); };
   for (;;) {
     std::optional<FieldScene> scene;
     co_await csp::pri_alt(csp::on(hint_in, [&](ImageCentroid h) {
@@ -164,13 +167,13 @@ Process pixel_processor(In<FieldScene> field, In<ImageCentroid> hint_in, Out<Ima
       const cv::Rect clipped = window & cv::Rect(0, 0, cam.params().width_px, cam.params().height_px);
       out.pixels = static_cast<std::uint32_t>(clipped.area());
       if (clipped.area() > 0) {
-        cam.render_window(to_vec(scene->ball), radius, scene->field * 2 + camera, clipped, window_pixels);
+        cam.render_window(to_vec(scene->ball), radius, noise_seed(scene->field), clipped, window_pixels);
         c = sim::windowed_centroid(window_pixels, clipped.tl(), threshold);
       }
       co_await csp::compute(csp::ops(12.0 * out.pixels));  // threshold and three moment sums per pixel
     } else {
       // Lost: search the whole field, every fourth pixel of every other line.
-      const cv::Mat f = cam.render_field(to_vec(scene->ball), radius, scene->field * 2 + camera);
+      const cv::Mat f = cam.render_field(to_vec(scene->ball), radius, noise_seed(scene->field));
       c = sim::windowed_centroid(f, {0, 0}, threshold);
       out.pixels = static_cast<std::uint32_t>(f.total() / 8);
       co_await csp::compute(csp::ops(12.0 * out.pixels));

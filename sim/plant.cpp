@@ -25,7 +25,7 @@ void Plant::reset(const ArmState& arm, const BallState& ball, double t_s) {
   dropped_ = false;
   impacts_.clear();
   impulses_.clear();
-  rng_.seed(p_.seed);
+  // The paddle's random stream goes on: a ball served again meets new imperfections.
 }
 
 void Plant::schedule_impulse(double t_s, const Vec3& dv_m_s) {

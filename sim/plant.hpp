@@ -38,7 +38,8 @@ class Plant {
   /// Validates the parameters (std::invalid_argument on a bad one).
   explicit Plant(const PlantParams& p);
 
-  /// Puts the world in a state at time t.
+  /// Puts the world in a state at time t. The paddle's random stream (seeded once, by
+  /// the parameters' seed, when the plant is made) goes on where it was.
   void reset(const ArmState& arm, const BallState& ball, double t_s = 0);
   /// Advances to t_end with `torque` commanded (clamped to the motors' limits).
   void advance_to(double t_end_s, const Joints& torque);

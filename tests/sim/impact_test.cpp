@@ -93,6 +93,17 @@ TEST_CASE("the paddle's imperfection tilts each impact's normal, seeded") {
   const Vec3 a = first_normal(1);
   CHECK(a == first_normal(1));
   CHECK(a != first_normal(2));
+  // The stream goes on across a reset (a ball served again): the same serve meets another
+  // imperfection.
+  p.seed = 1;
+  Still w(p);
+  const Vec3 c = sim::paddle_point({p.arm.d2_m, p.arm.dg_m}, w.q, 0.5) + p.ball.radius_m * Vec3::UnitZ();
+  w.plant.reset({w.q, Joints::Zero()}, {c + 0.2 * Vec3::UnitZ(), Vec3::Zero()});
+  w.plant.advance_to(0.3, w.hold);
+  w.plant.reset({w.q, Joints::Zero()}, {c + 0.2 * Vec3::UnitZ(), Vec3::Zero()});
+  w.plant.advance_to(0.3, w.hold);
+  REQUIRE(w.plant.impacts().size() == 1);
+  CHECK(w.plant.impacts().front().normal != a);
   const double tilt = std::acos(a.dot(Vec3::UnitZ()));
   CHECK(tilt > 0);
   CHECK(tilt < 0.05);
