@@ -135,4 +135,15 @@ FeedbackGains feedback_gains(const sim::ArmDynamics& model, const sim::Joints& h
   return g;
 }
 
+double VelocityEstimator::update(double q, double t_s) {
+  if (last_ && t_s > last_->second) {
+    const double dt = t_s - last_->second;
+    const double raw = (q - last_->first) / dt;
+    const double a = 1 - std::exp(-2 * sim::kPi * cutoff_hz_ * dt);  // the filter's step, exact for this dt
+    v_ += a * (raw - v_);
+  }
+  if (!last_ || t_s > last_->second) last_ = {q, t_s};
+  return v_;
+}
+
 }  // namespace nodes

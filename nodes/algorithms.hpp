@@ -67,6 +67,23 @@ std::optional<Reference> mirror_law(const sim::ArmGeometry& geo, const MirrorPar
 /// The same, working the set point out first.
 std::optional<Reference> mirror_law(const sim::ArmGeometry& geo, const MirrorParams& p, const BallEstimate& ball);
 
+/// An actuator node's estimate of its joint's velocity from the encoder's counts (the
+/// arm has no tachometers): the difference of successive readings over their time,
+/// through a first-order low-pass filter of corner `cutoff_hz`. A reading at the time of
+/// the last one changes nothing.
+class VelocityEstimator {
+ public:
+  explicit VelocityEstimator(double cutoff_hz) : cutoff_hz_(cutoff_hz) {}
+  /// Takes a reading (angle, time); returns the velocity estimate.
+  double update(double q, double t_s);
+  double value() const { return v_; }
+
+ private:
+  double cutoff_hz_;
+  std::optional<std::pair<double, double>> last_;  // (q, t)
+  double v_ = 0;
+};
+
 /// The gains of (22)'s feedback part, per joint.
 struct FeedbackGains {
   sim::Vec3 kp, kd;

@@ -114,7 +114,12 @@ Process plant_process(std::vector<Out<FieldScene>> fields, std::vector<Out<Joint
       pending.erase(pending.begin());
     }
     if (now >= tick) {
-      for (int i = 0; i < 3; ++i) co_await joints[i].write({now_s(now), plant.arm().q[i], plant.arm().qd[i]});
+      // The encoders: counts, and no velocity (the actuators estimate it), unless ideal.
+      const double counts = sc.plant.arm.encoder_counts_per_rev;
+      for (int i = 0; i < 3; ++i) {
+        const double q = sim::encoder_reading(plant.arm().q[i], counts);
+        co_await joints[i].write({now_s(now), q, counts > 0 ? std::nan("") : plant.arm().qd[i]});
+      }
       while (tick <= now) tick += kMs;  // behind the wall clock: skip, do not catch up
       const std::lock_guard relock(rec.mutex);
       if (now_s(now) <= rec.trajectory_until_s && tick % (10 * kMs) == 0) rec.trajectory.emplace_back(now_s(now), ball.p);
@@ -345,7 +350,8 @@ Process feedback(In<Reference> reference, In<Feedforward> feedforward, std::vect
 // ---- the actuators (§4.5) and the user interface -----------------------------------------
 
 /// One joint's actuator node: passes torque commands to its motor behind interlocks,
-/// and reports the encoder. Interlocks: the torque limit; no torque that drives a joint
+/// and reports the joint's state: the encoder's angle and, from an encoder that counts,
+/// the velocity estimated from its counts (VelocityEstimator, corner `velocity_cutoff_hz`). Interlocks: the torque limit; no torque that drives a joint
 /// further past its limit; torque off above the velocity limit; and a watchdog that
 /// turns the torque off when commands stop for `watchdog_ms`. A channel that is poisoned
 /// (the controller or the encoder gone: a host lost in a distributed run) turns it
@@ -354,8 +360,10 @@ Process feedback(In<Reference> reference, In<Feedforward> feedforward, std::vect
 ///   out state  : JointSample, to 10;     out motor: TorqueCommand, to the motor
 /// Records its interlock trips and whether it went torque-off on the stop line in `rec`.
 Process actuator(In<TorqueCommand> command, In<JointSample> sensor, Out<JointSample> state, Out<TorqueCommand> motor,
-                 int joint, double watchdog_ms, JugglerRun* run, ActuatorRecord& rec) {
+                 int joint, double watchdog_ms, double velocity_cutoff_hz, JugglerRun* run, ActuatorRecord& rec) {
   const sim::ArmParams& arm = run->scenario.plant.arm;
+  const bool counting = arm.encoder_counts_per_rev > 0;
+  VelocityEstimator velocity(velocity_cutoff_hz);
   const double limit = arm.torque_limit_Nm[joint];
   bool tripped = false;
   bool off = false;
@@ -367,7 +375,8 @@ Process actuator(In<TorqueCommand> command, In<JointSample> sensor, Out<JointSam
   try {
   for (csp::Time next = co_await csp::now();; next += kMs) {
     co_await csp::sleep_until(next);
-    const JointSample s = co_await sensor.read();  // the encoder's newest reading
+    JointSample s = co_await sensor.read();  // the encoder's newest reading
+    if (counting) s.qd = velocity.update(s.q, s.t_s);
     co_await state.write(s);
     const TorqueCommand cmd = co_await command.read();  // the newest command
     // The emergency stop line (Ctrl-C on the user interface): the actuator goes
@@ -518,7 +527,8 @@ void register_juggler(topology::Registry& r) {
          [=](Context& c) {
            const sim::PlantParams& pp = run_of(c)->scenario.plant;
            return model_based(c.in<Reference>("reference"), c.in<ArmSample>("arm"), c.out<Feedforward>("feedforward"),
-                              c.number("rate_hz", 400), sim::ArmDynamics(pp.arm, sim::Vec3(0, 0, -pp.gravity.magnitude_m_s2)),
+                              c.number("rate_hz", 400),
+                              sim::ArmDynamics(run_of(c)->scenario.model_arm, sim::Vec3(0, 0, -pp.gravity.magnitude_m_s2)),
                               run_of(c)->scenario.home_q);
          },
          {ParamDecl::number("rate_hz", 1, 10000)}});
@@ -528,7 +538,7 @@ void register_juggler(topology::Registry& r) {
           {"arm", false, arm}, {"log", false, clog}},
          [=](Context& c) {
            const Scenario& sc = run_of(c)->scenario;
-           const sim::ArmDynamics model(sc.plant.arm, sim::Vec3(0, 0, -sc.plant.gravity.magnitude_m_s2));
+           const sim::ArmDynamics model(sc.model_arm, sim::Vec3(0, 0, -sc.plant.gravity.magnitude_m_s2));
            const FeedbackGains g = feedback_gains(model, sc.home_q, c.number("omega_rad_s", 40), c.number("zeta", 1.0));
            return feedback(c.in<Reference>("reference"), c.in<Feedforward>("feedforward"),
                            {c.in<JointSample>("joint0"), c.in<JointSample>("joint1"), c.in<JointSample>("joint2")},
@@ -542,9 +552,11 @@ void register_juggler(topology::Registry& r) {
          [=](Context& c) {
            return actuator(c.in<TorqueCommand>("command"), c.in<JointSample>("sensor"), c.out<JointSample>("state"),
                            c.out<TorqueCommand>("motor"), static_cast<int>(c.integer("joint", 0)),
-                           c.number("watchdog_ms", 5), run_of(c), run_of(c)->records.actuators[c.spec().name]);
+                           c.number("watchdog_ms", 5), c.number("velocity_cutoff_hz", 100), run_of(c),
+                           run_of(c)->records.actuators[c.spec().name]);
          },
-         {ParamDecl::integer("joint", 0, 2), ParamDecl::number("watchdog_ms", 1, 1000)}});
+         {ParamDecl::integer("joint", 0, 2), ParamDecl::number("watchdog_ms", 1, 1000),
+          ParamDecl::number("velocity_cutoff_hz", 1, 10000)}});
   r.add({"logger", "the user interface's logger", {{"control", true, clog}, {"estimate", true, est}},
          [=](Context& c) { return logger(c.in<ControlLog>("control"), c.in<BallEstimate>("estimate"), logger_record(c)); }});
 }

@@ -68,7 +68,7 @@ struct ArmSample {
 /// One joint's encoder reading, from the motor's interface to its actuator node.
 struct JointSample {
   double t_s = 0;
-  double q = 0, qd = 0;
+  double q = 0, qd = 0;  // from an encoder that counts (docs/plant.md), qd is NaN: the actuator estimates it
 };
 
 /// A torque command to one actuator, or from an actuator to its motor.

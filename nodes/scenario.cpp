@@ -3,7 +3,10 @@
 
 #include <fmt/format.h>
 
+#include <random>
+
 #include "sim/kinematics.hpp"
+#include "topology/reading.hpp"
 
 namespace nodes {
 
@@ -11,9 +14,8 @@ using sim::Vec3;
 
 namespace {
 
-topology::Where place(const topology::Topology& topo, const toml::node& n) {
-  return {topo.file, static_cast<int>(n.source().begin.line), static_cast<int>(n.source().begin.column)};
-}
+// The value's place in the file, or the `--set` that gave it.
+topology::Where place(const topology::Topology& topo, const toml::node& n) { return topology::where(topo.file, n.source()); }
 
 // Every number of the scenario is finite and in its range, or the file is refused.
 double checked(const toml::node& n, const std::string& what, double lo, double hi, const topology::Topology& topo) {
@@ -48,6 +50,19 @@ sim::Vec3 vec3(const toml::table& t, const char* key, sim::Vec3 fallback, const 
   return v;
 }
 
+// 0 (ideal) or a number in [lo, hi].
+double ideal_or(const toml::table& t, const char* key, double fallback, double lo, double hi, const topology::Topology& topo) {
+  const toml::node* n = t.get(key);
+  if (!n) return fallback;
+  if (!n->is_number()) throw topology::Error(place(topo, *n), fmt::format("scenario '{}' must be a number", key));
+  const double v = *n->value<double>();
+  if (!(v == 0 || (v >= lo && v <= hi))) {
+    throw topology::Error(place(topo, *n),
+                          fmt::format("scenario '{}' = {} is out of range; valid: 0 (ideal) or {} to {}", key, v, lo, hi));
+  }
+  return v;
+}
+
 Vec3 all(double x) { return {x, x, x}; }
 
 // The longest run, s (patchpanel run --duration): an impulse later than that never comes.
@@ -55,12 +70,28 @@ constexpr double kLongestRun_s = 1e7;
 
 }  // namespace
 
+sim::ArmParams believed_arm(const sim::ArmParams& arm, double error, std::uint64_t seed) {
+  // Its own stream: the same seed gives the same model on every host.
+  std::mt19937_64 rng(seed ^ 0x6d6f64656c5f6172ull);
+  std::uniform_real_distribution<double> u(-1, 1);
+  auto off = [&](double& x) { x *= 1 + error * u(rng); };
+  sim::ArmParams m = arm;
+  off(m.rotor_inertia_kg_m2);
+  for (sim::BodyParams* b : {&m.upper, &m.paddle}) {
+    off(b->mass_kg);
+    for (int i = 0; i < 3; ++i) off(b->inertia_kg_m2[i]);
+  }
+  for (int i = 0; i < 3; ++i) off(m.viscous_friction_Nm_s[i]);
+  return m;
+}
+
 Scenario scenario_from(const topology::Topology& t, std::uint64_t seed) {
   Scenario s;
   const toml::table& sc = t.scenario;
   topology::check_keys(sc,
                        {"target_apex_m", "ball_start_m", "ball_velocity_m_s", "paddle_noise_rad", "gravity_tilt_rad",
-                        "pixel_noise", "reserve_after_s", "hit_tolerance", "perturbations", "home_q"},
+                        "pixel_noise", "reserve_after_s", "hit_tolerance", "encoder_counts_per_rev",
+                        "actuator_bandwidth_hz", "model_error", "perturbations", "home_q"},
                        t.file, "[scenario]");
   sim::PlantParams& p = s.plant;
   p.seed = seed;
@@ -73,6 +104,9 @@ Scenario scenario_from(const topology::Topology& t, std::uint64_t seed) {
   s.ball_velocity_m_s = vec3(sc, "ball_velocity_m_s", sim::Vec3::Zero(), all(-100), all(100), t);
   s.reserve_after_s = number(sc, "reserve_after_s", s.reserve_after_s, 0, 1e6, t);
   s.hit_tolerance = number(sc, "hit_tolerance", s.hit_tolerance, 0.01, 1, t);
+  p.arm.encoder_counts_per_rev = ideal_or(sc, "encoder_counts_per_rev", p.arm.encoder_counts_per_rev, 16, 1e9, t);
+  p.arm.actuator_bandwidth_hz = ideal_or(sc, "actuator_bandwidth_hz", p.arm.actuator_bandwidth_hz, 1, 1e6, t);
+  s.model_error = number(sc, "model_error", s.model_error, 0, 0.5, t);
   if (const toml::node* n = sc.get("perturbations")) {
     const toml::array* a = n->as_array();
     if (!a) {
@@ -103,6 +137,7 @@ Scenario scenario_from(const topology::Topology& t, std::uint64_t seed) {
   const auto ik = sim::inverse_kinematics(geo, under, 0.0);
   if (!ik) throw topology::Error(target_where, "scenario target_apex_m is out of the arm's reach");
   s.home_q = vec3(sc, "home_q", ik->q, p.arm.joint_min_rad, p.arm.joint_max_rad, t);
+  s.model_arm = believed_arm(p.arm, s.model_error, seed);
   return s;
 }
 

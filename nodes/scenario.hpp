@@ -25,8 +25,14 @@ struct Scenario {
   sim::Joints home_q{0, 0, 0};            // filled from the target by default
   double reserve_after_s = 1.0;           // a dropped ball is served again after this
   double hit_tolerance = 0.25;            // a hit rises to the target within this fraction of the rise
+  double model_error = 0.10;              // the controller's arm model is off by up to this fraction
+  sim::ArmParams model_arm = plant.arm;   // the arm as the controller believes it (model_error applied)
   std::vector<Perturbation> perturbations;
 };
+
+/// The arm as a controller believes it: each mass, inertia and friction coefficient of
+/// `arm` off by a factor 1 + error·u, u uniform in [-1, 1], drawn from `seed`.
+sim::ArmParams believed_arm(const sim::ArmParams& arm, double error, std::uint64_t seed);
 
 /// Reads a topology file's [scenario] table (plus the seed) into a Scenario.
 Scenario scenario_from(const topology::Topology& t, std::uint64_t seed);

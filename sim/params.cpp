@@ -30,6 +30,8 @@ PlantParams default_params() {
   p.arm.joint_min_rad = Vec3(-2 * kPi, -kPi, -kPi / 2);
   p.arm.joint_max_rad = Vec3(2 * kPi, 0.3, kPi / 2);
   p.arm.velocity_limit_rad_s = Vec3(20, 20, 20);
+  p.arm.encoder_counts_per_rev = 65536;
+  p.arm.actuator_bandwidth_hz = 200;
   const Vec3 aim(0.5, 0.0, 0.35);
   CameraParams cam{.name = "left",
                    .position_m = Vec3(0.0, -2.2, 0.6),
@@ -99,6 +101,10 @@ void PlantParams::validate() const {
   check_vec(arm.torque_limit_Nm, "arm.torque_limit_Nm", 0, "> 0", true);
   check_vec(arm.viscous_friction_Nm_s, "arm.viscous_friction_Nm_s", 0, ">= 0", false);
   check_vec(arm.velocity_limit_rad_s, "arm.velocity_limit_rad_s", 0, "> 0", true);
+  check(arm.encoder_counts_per_rev == 0 || (arm.encoder_counts_per_rev >= 16 && arm.encoder_counts_per_rev <= 1e9),
+        "arm.encoder_counts_per_rev", arm.encoder_counts_per_rev, "0 (ideal) or 16 to 1e9");
+  check(arm.actuator_bandwidth_hz == 0 || (arm.actuator_bandwidth_hz >= 1 && arm.actuator_bandwidth_hz <= 1e6),
+        "arm.actuator_bandwidth_hz", arm.actuator_bandwidth_hz, "0 (ideal) or 1 to 1e6");
   for (int i = 0; i < 3; ++i) {
     check(arm.joint_max_rad[i] > arm.joint_min_rad[i], fmt::format("arm.joint_max_rad[{}]", i), arm.joint_max_rad[i],
           fmt::format("> arm.joint_min_rad[{}] ({})", i, arm.joint_min_rad[i]));

@@ -53,6 +53,9 @@ struct ArmParams {
   Vec3 joint_min_rad;
   Vec3 joint_max_rad;
   Vec3 velocity_limit_rad_s;
+  // The arm as built (docs/plant.md): 0 makes each ideal, for an ablation.
+  double encoder_counts_per_rev;  // each joint's encoder; 0: the true q and q̇ are read
+  double actuator_bandwidth_hz;   // the torque follows the command as a first-order lag; 0: at once
 };
 
 /// A camera: pose in the base frame and intrinsics of one RS-170 field.

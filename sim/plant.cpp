@@ -127,11 +127,25 @@ void Plant::step(double h, const Joints& torque) {
 }
 
 void Plant::advance_to(double t_end_s, const Joints& torque) {
-  applied_ = dyn_.saturate(torque);
+  const Joints command = dyn_.saturate(torque);
+  const double bandwidth = p_.arm.actuator_bandwidth_hz;
+  if (bandwidth <= 0) applied_ = command;
   while (t_ < t_end_s - 1e-12) {
     double t_next = std::min(t_end_s, t_ + p_.max_step_s);
     if (!impulses_.empty()) t_next = std::min(t_next, std::max(t_, impulses_.front().first));
-    if (t_next > t_) step(t_next - t_, torque);
+    if (t_next > t_) {
+      const double h = t_next - t_;
+      if (bandwidth > 0) {
+        // u(t) = c + (u0 - c) e^(-t/T): its mean over the step, and its value at the end.
+        const double time_constant = 1 / (2 * kPi * bandwidth);
+        const double decay = std::exp(-h / time_constant);
+        const Joints mean = command + (applied_ - command) * (time_constant / h * (1 - decay));
+        applied_ = command + (applied_ - command) * decay;
+        step(h, mean);
+      } else {
+        step(h, command);
+      }
+    }
     t_ = t_next;
     while (!impulses_.empty() && impulses_.front().first <= t_ + 1e-12) {
       gap_valid_ = false;

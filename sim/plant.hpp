@@ -8,6 +8,7 @@
 // contact point lies on the paddle's finite surface. A ball beside it passes by.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <random>
 #include <vector>
@@ -33,6 +34,14 @@ struct Impact {
 /// (4): the ball's velocity after an impact with a paddle moving at v at the contact.
 Vec3 impact_velocity(const Vec3& ball_v, const Vec3& paddle_v, const Vec3& n, double restitution);
 
+/// A joint's encoder: the angle it reports, a whole number of counts (rounded down) of
+/// 2π / counts_per_rev each; with 0 counts, the true angle.
+inline double encoder_reading(double q, double counts_per_rev) {
+  if (counts_per_rev <= 0) return q;
+  const double count = 2 * kPi / counts_per_rev;
+  return std::floor(q / count) * count;
+}
+
 class Plant {
  public:
   /// Validates the parameters (std::invalid_argument on a bad one).
@@ -41,7 +50,9 @@ class Plant {
   /// Puts the world in a state at time t. The paddle's random stream (seeded once, by
   /// the parameters' seed, when the plant is made) goes on where it was.
   void reset(const ArmState& arm, const BallState& ball, double t_s = 0);
-  /// Advances to t_end with `torque` commanded (clamped to the motors' limits).
+  /// Advances to t_end with `torque` commanded (clamped to the motors' limits). With an
+  /// actuator bandwidth f the applied torque u follows the command c as u̇ = (c - u) / T,
+  /// T = 1 / (2π f), exactly over each step (the step is integrated with u's mean over it).
   void advance_to(double t_end_s, const Joints& torque);
   /// Applies an impulse Δv to the ball at time t (an external push during flight).
   void schedule_impulse(double t_s, const Vec3& dv_m_s);
@@ -59,7 +70,7 @@ class Plant {
   const PlantParams& params() const { return p_; }
   const ArmDynamics& dynamics() const { return dyn_; }
   const Vec3& gravity() const { return g_; }
-  /// The torque last applied, after saturation.
+  /// The torque the motors apply now, after saturation and the actuators' lag.
   const Joints& applied_torque() const { return applied_; }
 
  private:

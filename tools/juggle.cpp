@@ -178,9 +178,10 @@ int run(const RunOptions& o) {
     if (!plant) return;
     const std::lock_guard lock(plant->mutex);
     const ApexStats s = apex_stats(*plant, {target.x(), target.y(), target.z()});
-    fmt::print(stderr, "{}t = {:.0f} / {:.0f} s: {} impacts, {} hits, {} drops, longest run {} hits, apex error {:.1f} cm rms, {:.0f}x real time{}",
-               tty ? "\r" : "", t, o.duration_s, plant->impacts, plant->hits, plant->drops, plant->longest_run_hits, s.height_rms * 100,
-               t / std::max(1e-9, wall()), tty ? "  " : "\n");
+    const std::string apex = s.n ? fmt::format("apex error {:.1f} cm rms", s.height_rms * 100) : std::string("no apex error yet");
+    fmt::print(stderr, "{}t = {:.0f} / {:.0f} s: {} impacts, {} hits, {} drops, longest run {} hit{}, {}, {:.0f}x real time{}",
+               tty ? "\r" : "", t, o.duration_s, plant->impacts, plant->hits, plant->drops, plant->longest_run_hits,
+               plant->longest_run_hits == 1 ? "" : "s", apex, t / std::max(1e-9, wall()), tty ? "  " : "\n");
   };
   double t_end = o.duration_s;
   if (threads) {

@@ -341,10 +341,14 @@ std::string Merge::report() const {
   bool interrupted = false;
   for (const HostRecord& h : hosts_) interrupted = interrupted || h.interrupted;
   const double t_end = sim_seconds(), wall_s = wall_seconds();
-  return fmt::format("{}: {:.0f} s simulated in {:.1f} s ({:.0f}x real time){}: {} impacts, {} hits, {} drops, longest run {} hits; "
-                     "apex error {:.1f} cm rms in height, {:.1f} cm horizontally (after the first 20 impacts of each run)",
+  // Apex errors count only apexes after the 20th impact of a run: with none, there is no figure.
+  const std::string apex = s.n ? fmt::format("apex error {:.1f} cm rms in height, {:.1f} cm horizontally (after the first 20 "
+                                             "impacts of each run)", s.height_rms * 100, s.horizontal_rms * 100)
+                               : std::string("no apex error: no run reached 20 impacts");
+  return fmt::format("{}: {:.0f} s simulated in {:.1f} s ({:.0f}x real time){}: {} impacts, {} hits, {} drops, longest run {} "
+                     "hit{}; {}",
                      hosts_.front().name, t_end, wall_s, t_end / wall_s, interrupted ? ", interrupted" : "", r.impacts, r.hits,
-                     r.drops, r.longest_run_hits, s.height_rms * 100, s.horizontal_rms * 100);
+                     r.drops, r.longest_run_hits, r.longest_run_hits == 1 ? "" : "s", apex);
 }
 
 int write_outputs(const Merge& m, Output& summary, Output& figure, Output& log,

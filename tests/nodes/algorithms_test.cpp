@@ -5,6 +5,8 @@
 #include <random>
 
 #include "nodes/jet.hpp"
+#include "nodes/scenario.hpp"
+#include "sim/plant.hpp"
 #include "sim/params.hpp"
 
 using nodes::BallEstimate;
@@ -86,4 +88,50 @@ TEST_CASE("the observer converges on a ball in flight and restarts after an impa
       CHECK(std::abs(e->v[2] - now.v[2]) < 0.15);
     }
   }
+}
+
+TEST_CASE("an actuator's velocity from encoder counts converges on the joint's, within a count per period") {
+  const double counts = 65536, count = 2 * sim::kPi / counts, dt = 1e-3;
+  for (double v : {0.0, 0.37, -2.5, 11.0}) {
+    nodes::VelocityEstimator e(100);
+    double worst = 0;
+    for (int k = 0; k <= 400; ++k) {
+      const double t = k * dt;
+      const double est = e.update(sim::encoder_reading(0.3 + v * t, counts), t);
+      if (t >= 0.1) worst = std::max(worst, std::abs(est - v));  // after ten time constants
+    }
+    CHECK(worst < count / dt);
+  }
+  // A reading at the time of the last changes nothing; a later one is differenced over its gap.
+  nodes::VelocityEstimator e(1e6);  // a corner far above the rate: the raw difference
+  e.update(1.0, 0.0);
+  CHECK(e.update(5.0, 0.0) == 0);
+  CHECK(e.update(1.002, 0.002) == doctest::Approx(1.0).epsilon(1e-6));
+}
+
+TEST_CASE("the controller's arm model is off by at most the stated fraction, the same on every host") {
+  const sim::ArmParams arm = sim::default_params().arm;
+  const sim::ArmParams a = nodes::believed_arm(arm, 0.1, 7), b = nodes::believed_arm(arm, 0.1, 7);
+  CHECK(a.upper.mass_kg == b.upper.mass_kg);
+  CHECK(a.paddle.inertia_kg_m2 == b.paddle.inertia_kg_m2);
+  CHECK(nodes::believed_arm(arm, 0.1, 8).upper.mass_kg != a.upper.mass_kg);
+  auto within = [](double believed, double truth, double e) {
+    return std::abs(believed / truth - 1) <= e + 1e-12;
+  };
+  bool any_off = false;
+  for (std::uint64_t seed = 0; seed < 50; ++seed) {
+    const sim::ArmParams m = nodes::believed_arm(arm, 0.1, seed);
+    CHECK(within(m.rotor_inertia_kg_m2, arm.rotor_inertia_kg_m2, 0.1));
+    CHECK(within(m.upper.mass_kg, arm.upper.mass_kg, 0.1));
+    CHECK(within(m.paddle.mass_kg, arm.paddle.mass_kg, 0.1));
+    for (int i = 0; i < 3; ++i) {
+      CHECK(within(m.upper.inertia_kg_m2[i], arm.upper.inertia_kg_m2[i], 0.1));
+      CHECK(within(m.viscous_friction_Nm_s[i], arm.viscous_friction_Nm_s[i], 0.1));
+    }
+    any_off = any_off || std::abs(m.paddle.mass_kg / arm.paddle.mass_kg - 1) > 0.05;
+  }
+  CHECK(any_off);
+  const sim::ArmParams exact = nodes::believed_arm(arm, 0, 7);
+  CHECK(exact.upper.mass_kg == arm.upper.mass_kg);
+  CHECK(exact.paddle.inertia_kg_m2 == arm.paddle.inertia_kg_m2);
 }

@@ -105,3 +105,27 @@ TEST_CASE("on the wall clock the network juggles with every processor on a threa
     CHECK(estimates > 60);
   }
 }
+
+TEST_CASE("a bad imperfection set from the command line is one line naming the setting") {
+  topology::Registry registry;
+  nodes::register_juggler(registry);
+  auto message = [&](const std::string& s) {
+    try {
+      (void)topology::load(PATCHPANEL_SOURCE_DIR "/topology/yale_juggler.toml", registry, {topology::setting(s)});
+    } catch (const topology::Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  CHECK(message("scenario.encoder_counts_per_rev=5") ==
+        "--set 'scenario.encoder_counts_per_rev=5': scenario 'encoder_counts_per_rev' = 5 is out of range; valid: 0 (ideal) "
+        "or 16 to 1000000000");
+  CHECK(message("scenario.actuator_bandwidth_hz=0.5") ==
+        "--set 'scenario.actuator_bandwidth_hz=0.5': scenario 'actuator_bandwidth_hz' = 0.5 is out of range; valid: 0 (ideal) "
+        "or 1 to 1000000");
+  CHECK(message("scenario.model_error=0.7") ==
+        "--set 'scenario.model_error=0.7': scenario 'model_error' = 0.7 is out of range; valid: 0 to 0.5");
+  CHECK(message("scenario.hit_tolerance=0") ==
+        "--set 'scenario.hit_tolerance=0': scenario 'hit_tolerance' = 0 is out of range; valid: 0.01 to 1");
+  CHECK(message("scenario.encoder_counts_per_rev=0") == "accepted");
+}

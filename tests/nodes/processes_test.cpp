@@ -4,7 +4,10 @@
 #include <doctest/doctest.h>
 #include <fmt/format.h>
 
+#include <cmath>
+
 #include "sim/camera.hpp"
+#include "sim/plant.hpp"
 #include "topology/topology.hpp"
 
 using nodes::ImageCentroid;
@@ -25,10 +28,12 @@ csp::Process torque_source(csp::Out<TorqueCommand> out, double tau, double stop_
     co_await out.write({csp::seconds(co_await csp::now()), tau});
   }
 }
-csp::Process joint_source(csp::Out<JointSample> out, double q, double qd) {
+// A joint moving at qd from q, read as the plant's encoders read it (counts, no velocity).
+csp::Process joint_source(csp::Out<JointSample> out, double q, double qd, double counts) {
   for (csp::Time t = 0;; t += csp::milliseconds(1)) {
     co_await csp::sleep_until(t);
-    co_await out.write({csp::seconds(t), q, qd});
+    const double angle = q + qd * csp::seconds(t);
+    co_await out.write({csp::seconds(t), sim::encoder_reading(angle, counts), counts > 0 ? std::nan("") : qd});
   }
 }
 template <class T>
@@ -70,6 +75,7 @@ struct Rig {
   std::unique_ptr<nodes::JugglerRun> run = std::make_unique<nodes::JugglerRun>();
   csp::Kernel k{1};
   std::unique_ptr<topology::Network> net;
+  nodes::Scenario scenario;  // what build() gives the run
   Rig() {
     nodes::register_juggler(r);
     const auto* torque = &r.message<TorqueCommand>("TorqueCommand");
@@ -83,7 +89,8 @@ struct Rig {
              return torque_source(c.out<TorqueCommand>("out"), c.number("tau", 0), c.number("stop_s", 1e9));
            }, {ParamDecl::number("tau", -1e3, 1e3), ParamDecl::number("stop_s", 0, 1e9)}});
     r.add({"joint_source", "", {{"out", false, joint}}, [](Context& c) {
-             return joint_source(c.out<JointSample>("out"), c.number("q", 0), c.number("qd", 0));
+             return joint_source(c.out<JointSample>("out"), c.number("q", 0), c.number("qd", 0),
+                                 static_cast<nodes::JugglerRun*>(c.user())->scenario.plant.arm.encoder_counts_per_rev);
            }, {ParamDecl::number("q", -10, 10), ParamDecl::number("qd", -100, 100)}});
     r.add({"joint_sink", "", {{"in", true, joint}}, [](Context& c) { return discard(c.in<JointSample>("in")); }});
     r.add({"motor_sink", "", {{"in", true, torque}}, [](Context& c) { return motor_sink(c.in<TorqueCommand>("in")); }});
@@ -100,7 +107,7 @@ struct Rig {
   }
   void build(const std::string& text) {
     const auto t = topology::parse(text, "rig.toml", r);
-    run->scenario = nodes::Scenario{};
+    run->scenario = scenario;
     run->scenario.home_q = sim::Joints(0, -1.57, 0);
     net = std::make_unique<topology::Network>(k, t, r, run.get());
   }
@@ -210,11 +217,20 @@ TEST_CASE("an actuator gives no torque past a joint limit, nor above the velocit
     CHECK(torque_at(0.019) == doctest::Approx(-12));
   }
   {
+    for (double counts : {65536.0, 0.0}) {  // velocity from the counts, or read (ideal encoders)
+      CAPTURE(counts);
+      Rig rig;
+      rig.scenario.plant.arm.encoder_counts_per_rev = counts;
+      rig.build(actuator_rig(12, 1e9, -1.5, 25));  // over the 20 rad/s limit
+      rig.run_until(csp::milliseconds(20));
+      CHECK(torque_at(0.019) == 0);
+      CHECK(rig.run->records.actuators.at("act").interlock_trips == 1);
+    }
     Rig rig;
-    rig.build(actuator_rig(12, 1e9, -1.5, 25));  // over the 20 rad/s limit
+    rig.build(actuator_rig(12, 1e9, -1.5, 15));  // under it
     rig.run_until(csp::milliseconds(20));
-    CHECK(torque_at(0.019) == 0);
-    CHECK(rig.run->records.actuators.at("act").interlock_trips == 1);
+    CHECK(torque_at(0.019) == doctest::Approx(12));
+    CHECK(rig.run->records.actuators.at("act").interlock_trips == 0);
   }
 }
 

@@ -25,6 +25,7 @@ struct Still {
   static sim::PlantParams perfect() {
     sim::PlantParams p = sim::default_params();
     p.paddle.normal_noise_rad = 0;
+    p.arm.actuator_bandwidth_hz = 0;  // the holding torque from the start: a paddle that does not sag
     return p;
   }
 };
