@@ -291,16 +291,44 @@ Plan plan_of(const SweepOptions& o, std::string* fingerprint) {
     if (!paths.insert(a.path).second) throw UsageError(fmt::format("--set {}: the path is given twice", topology::shown(a.path)));
     (a.values.size() > 1 ? p.axes : p.constants).push_back(a);
   }
-  if (o.zip) {
-    std::vector<const Axis*> zipped;
-    for (const Axis& a : p.axes) {
-      if (a.path != "predictor") zipped.push_back(&a);
+  std::vector<const Axis*> zipped;
+  for (const Axis& a : p.axes) {
+    if (o.zip && a.path != "predictor") zipped.push_back(&a);
+  }
+  for (const Axis* a : zipped) {
+    if (a->values.size() != zipped.front()->values.size()) {
+      std::string sizes;
+      for (const Axis* b : zipped) sizes += fmt::format("{}{} has {}", sizes.empty() ? "" : ", ", b->path, b->values.size());
+      throw UsageError(fmt::format("--zip: the axes must have as many values each; {}", sizes));
     }
-    for (const Axis* a : zipped) {
-      if (a->values.size() != zipped.front()->values.size()) {
-        std::string sizes;
-        for (const Axis* b : zipped) sizes += fmt::format("{}{} has {}", sizes.empty() ? "" : ", ", b->path, b->values.size());
-        throw UsageError(fmt::format("--zip: the axes must have as many values each; {}", sizes));
+  }
+  // No point twice: a grid axis lists each value once; zipped axes may repeat a value, but
+  // not a whole tuple.
+  for (const Axis& a : p.axes) {
+    if (std::find(zipped.begin(), zipped.end(), &a) != zipped.end()) continue;
+    for (std::size_t i = 0; i < a.values.size(); ++i) {
+      for (std::size_t j = 0; j < i; ++j) {
+        if (a.values[i] != a.values[j]) continue;
+        std::string given = a.path;  // the --set as given
+        for (const std::string& set : o.sets) {
+          if (set.starts_with(a.path + "=")) given = set;
+        }
+        throw UsageError(fmt::format("--set '{}': the value {} is listed twice", topology::shown(given), topology::shown(a.values[i])));
+      }
+    }
+  }
+  if (!zipped.empty()) {
+    auto tuple = [&](std::size_t i) {
+      std::string t;
+      for (const Axis* a : zipped) t += (t.empty() ? "" : ", ") + a->path + "=" + a->values[i];
+      return t;
+    };
+    for (std::size_t i = 0; i < zipped.front()->values.size(); ++i) {
+      for (std::size_t j = 0; j < i; ++j) {
+        if (tuple(i) == tuple(j)) {
+          throw UsageError(fmt::format("--zip: values {} and {} of the axes are the same point ({})", j + 1, i + 1,
+                                       topology::shown(tuple(i))));
+        }
       }
     }
   }

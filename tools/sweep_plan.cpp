@@ -99,12 +99,7 @@ Axis axis(const std::string& assignment) {
     a.range = a.values.size() > 1;
     return a;
   }
-  a.values = list;
-  for (std::size_t i = 0; i < a.values.size(); ++i) {
-    for (std::size_t j = 0; j < i; ++j) {
-      if (a.values[i] == a.values[j]) throw UsageError(fmt::format("{}: the value {} is listed twice", place, a.values[i]));
-    }
-  }
+  a.values = list;  // a value listed twice is refused by the plan: --zip may repeat one
   return a;
 }
 
