@@ -11,7 +11,8 @@ add_library(sim
   kinematics.cpp
   dynamics.cpp
   plant.cpp
-  camera.cpp)
+  camera.cpp
+  calibration.cpp)
 target_include_directories(sim PUBLIC ${PROJECT_SOURCE_DIR})
 # SYSTEM: OpenCV 4.6's headers are not warning-clean in C++20.
 target_include_directories(sim SYSTEM PUBLIC ${OPENCV_INCLUDE_DIR})

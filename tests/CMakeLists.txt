@@ -39,7 +39,8 @@ add_executable(sim_tests
   sim/impact_test.cpp
   sim/camera_test.cpp
   sim/params_test.cpp
-  sim/actuator_test.cpp)
+  sim/actuator_test.cpp
+  sim/calibration_test.cpp)
 target_link_libraries(sim_tests PRIVATE sim doctest::doctest)
 doctest_discover_tests(sim_tests TEST_PREFIX "sim/")
 
