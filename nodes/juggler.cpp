@@ -205,7 +205,8 @@ Process pixel_processor(In<FieldScene> field, In<ImageCentroid> hint_in, Out<Ima
 ///   out measurement: BallMeasurement
 Process triangulator(In<ImageCentroid> left0, In<ImageCentroid> left1, In<ImageCentroid> right0,
                      In<ImageCentroid> right1, Out<BallMeasurement> measurement, JugglerRun* run) {
-  const sim::Camera left(run->scenario.plant.cameras.at(0)), right(run->scenario.plant.cameras.at(1));
+  // The cameras as the juggler knows them (calibrated, or the drawings), not as built.
+  const sim::Camera left(run->scenario.believed.cameras.at(0)), right(run->scenario.believed.cameras.at(1));
   std::map<std::uint64_t, std::pair<std::optional<ImageCentroid>, std::optional<ImageCentroid>>> fields;
   for (;;) {
     ImageCentroid c;
@@ -518,7 +519,7 @@ void register_juggler(topology::Registry& r) {
                           c.number("kappa00", -0.18), c.number("kappa01", -0.17), c.number("kappa10", 0.09),
                           c.number("kappa11", 0.085), pp.target_apex_m, pp.ball.radius_m, pp.gravity.magnitude_m_s2};
            return mirror(c.in<BallEstimate>("state"), c.out<Reference>("reference_fb"), c.out<Reference>("reference_ff"), m,
-                         {pp.arm.d2_m, pp.arm.dg_m});
+                         run_of(c)->scenario.believed.arm);
          },
          {ParamDecl::number("kappa0", -2, 2), ParamDecl::number("kappa1", -1, 1), ParamDecl::number("kappa00", -5, 5),
           ParamDecl::number("kappa01", -5, 5), ParamDecl::number("kappa10", -5, 5), ParamDecl::number("kappa11", -5, 5)}});

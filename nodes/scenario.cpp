@@ -3,6 +3,7 @@
 
 #include <fmt/format.h>
 
+#include <chrono>
 #include <random>
 
 #include "sim/kinematics.hpp"
@@ -91,7 +92,8 @@ Scenario scenario_from(const topology::Topology& t, std::uint64_t seed) {
   topology::check_keys(sc,
                        {"target_apex_m", "ball_start_m", "ball_velocity_m_s", "paddle_noise_rad", "gravity_tilt_rad",
                         "pixel_noise", "reserve_after_s", "hit_tolerance", "encoder_counts_per_rev",
-                        "actuator_bandwidth_hz", "model_error", "perturbations", "home_q"},
+                        "actuator_bandwidth_hz", "model_error", "camera_position_error_m", "camera_angle_error_rad",
+                        "camera_focal_error", "arm_offset_error_m", "perturbations", "home_q"},
                        t.file, "[scenario]");
   sim::PlantParams& p = s.plant;
   p.seed = seed;
@@ -107,6 +109,12 @@ Scenario scenario_from(const topology::Topology& t, std::uint64_t seed) {
   p.arm.encoder_counts_per_rev = ideal_or(sc, "encoder_counts_per_rev", p.arm.encoder_counts_per_rev, 16, 1e9, t);
   p.arm.actuator_bandwidth_hz = ideal_or(sc, "actuator_bandwidth_hz", p.arm.actuator_bandwidth_hz, 1, 1e6, t);
   s.model_error = number(sc, "model_error", s.model_error, 0, 0.5, t);
+  s.errors.camera_position_m = number(sc, "camera_position_error_m", s.errors.camera_position_m, 0, 0.2, t);
+  s.errors.camera_angle_rad = number(sc, "camera_angle_error_rad", s.errors.camera_angle_rad, 0, 0.1, t);
+  s.errors.camera_focal = number(sc, "camera_focal_error", s.errors.camera_focal, 0, 0.3, t);
+  s.errors.arm_offset_m = number(sc, "arm_offset_error_m", s.errors.arm_offset_m, 0, 0.03, t);
+  // The world as built; the juggler knows the drawings.
+  s.believed = {p.cameras, {p.arm.d2_m, p.arm.dg_m}};
   if (const toml::node* n = sc.get("perturbations")) {
     const toml::array* a = n->as_array();
     if (!a) {
@@ -127,18 +135,56 @@ Scenario scenario_from(const topology::Topology& t, std::uint64_t seed) {
   const toml::node* target = sc.get("target_apex_m");
   const topology::Where target_where = target ? place(t, *target) : t.scenario_where;
   try {
-    p.validate();
+    p.validate();  // the world as drawn
   } catch (const std::invalid_argument& e) {
     throw topology::Error(target_where, e.what());
   }
+  const sim::Calibration built = sim::perturbed(s.believed, s.errors, seed);
+  p.cameras = built.cameras;
+  p.arm.d2_m = built.arm.d2_m;
+  p.arm.dg_m = built.arm.dg_m;
+  try {
+    p.validate();  // and as built
+  } catch (const std::invalid_argument& e) {
+    throw topology::Error(target_where, fmt::format("as built (the calibration errors of seed {}): {}", seed, e.what()));
+  }
   // Home: the paddle horizontal under the target, where the ball is first met.
-  const sim::ArmGeometry geo{p.arm.d2_m, p.arm.dg_m};
-  const Vec3 under(p.target_apex_m.x(), p.target_apex_m.y(), p.arm.dg_m);
+  const sim::ArmGeometry geo = s.believed.arm;  // where the juggler thinks it is
+  const Vec3 under(p.target_apex_m.x(), p.target_apex_m.y(), geo.dg_m);
   const auto ik = sim::inverse_kinematics(geo, under, 0.0);
   if (!ik) throw topology::Error(target_where, "scenario target_apex_m is out of the arm's reach");
   s.home_q = vec3(sc, "home_q", ik->q, p.arm.joint_min_rad, p.arm.joint_max_rad, t);
   s.model_arm = believed_arm(p.arm, s.model_error, seed);
+  believe(s, s.believed);
   return s;
+}
+
+void believe(Scenario& s, const sim::Calibration& k) {
+  s.believed = k;
+  s.model_arm.d2_m = k.arm.d2_m;
+  s.model_arm.dg_m = k.arm.dg_m;
+}
+
+bool needs_calibration(const Scenario& s) {
+  const sim::CalibrationErrors& e = s.errors;
+  return e.camera_position_m > 0 || e.camera_angle_rad > 0 || e.camera_focal > 0 || e.arm_offset_m > 0;
+}
+
+CalibrationRun calibrate(Scenario& s, int poses, std::uint64_t seed, sim::Cost cost) {
+  const auto start = std::chrono::steady_clock::now();
+  CalibrationRun r;
+  const sim::Calibration truth{s.plant.cameras, {s.plant.arm.d2_m, s.plant.arm.dg_m}};
+  const auto obs = sim::observe(truth, s.believed, s.home_q, poses, seed, s.plant.arm.encoder_counts_per_rev);
+  r.poses_seen = obs.size();
+  r.before = sim::accuracy(truth, s.believed, s.plant.target_apex_m, obs);
+  r.fit = sim::fit(s.believed, obs, cost);
+  r.after = sim::accuracy(truth, r.fit.k, s.plant.target_apex_m, obs);
+  if (r.fit.converged) {
+    believe(s, r.fit.k);
+    s.calibrated = true;
+  }
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return r;
 }
 
 }  // namespace nodes

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "sim/calibration.hpp"
 #include "sim/params.hpp"
 #include "sim/types.hpp"
 #include "topology/topology.hpp"
@@ -26,7 +27,13 @@ struct Scenario {
   double reserve_after_s = 1.0;           // a dropped ball is served again after this
   double hit_tolerance = 0.25;            // a hit rises to the target within this fraction of the rise
   double model_error = 0.10;              // the controller's arm model is off by up to this fraction
-  sim::ArmParams model_arm = plant.arm;   // the arm as the controller believes it (model_error applied)
+  sim::ArmParams model_arm = plant.arm;   // the arm as the controller believes it (model_error, believed.arm)
+  // The cameras and the arm as built differ from their drawings by these (seeded); the
+  // plant is the world as built, the juggler knows `believed`: the drawings, until a
+  // calibration replaces them (calibrate(), or a file of `patchpanel calibrate`).
+  sim::CalibrationErrors errors{0.05, 0.035, 0.10, 0.01};
+  sim::Calibration believed{plant.cameras, {plant.arm.d2_m, plant.arm.dg_m}};
+  bool calibrated = false;
   std::vector<Perturbation> perturbations;
 };
 
@@ -36,5 +43,21 @@ sim::ArmParams believed_arm(const sim::ArmParams& arm, double error, std::uint64
 
 /// Reads a topology file's [scenario] table (plus the seed) into a Scenario.
 Scenario scenario_from(const topology::Topology& t, std::uint64_t seed);
+
+/// The juggler's knowledge of cameras and arm made `k` (and the controller's model with it).
+void believe(Scenario& s, const sim::Calibration& k);
+
+/// Whether the world as built differs from the drawings (any calibration error above 0).
+bool needs_calibration(const Scenario& s);
+
+/// Appendix A's calibration of `s`'s world from the drawings (sim/calibration.hpp):
+/// `poses` poses, the image-space cost; the result is believed if it converged.
+struct CalibrationRun {
+  sim::Fit fit;
+  sim::Accuracy before, after;
+  std::size_t poses_seen = 0;
+  double seconds = 0;
+};
+CalibrationRun calibrate(Scenario& s, int poses = 40, std::uint64_t seed = 1, sim::Cost cost = sim::Cost::image);
 
 }  // namespace nodes

@@ -11,12 +11,15 @@
 #include <cmath>
 #include <random>
 
+#include "sim/plant.hpp"
+
 namespace sim {
 
 namespace {
 
 constexpr int kParams = 16;           // per camera: rotation (3), position (3), focal scale (1); d2, dg
 constexpr double kNotSeen_px = 1e3;   // the residual of a point a guess puts behind a camera
+constexpr double kFits_px = 1.0;      // a fit leaves the centroids' own error, a tenth of a pixel or so
 
 // The calibration the parameter vector x stands for, from `base` (x = 0 is `base`).
 Calibration at(const Calibration& base, const Eigen::VectorXd& x) {
@@ -128,7 +131,7 @@ Calibration perturbed(const Calibration& nominal, const CalibrationErrors& e, st
 }
 
 std::vector<Observation> observe(const Calibration& truth, const Calibration& guess, const Joints& home, int poses,
-                                 std::uint64_t seed, double threshold) {
+                                 std::uint64_t seed, double encoder_counts_per_rev, double threshold) {
   const Camera true_left(truth.cameras[0]), true_right(truth.cameras[1]);
   const Camera guess_left(guess.cameras[0]), guess_right(guess.cameras[1]);
   std::mt19937_64 rng(seed ^ 0x706f736573ull);
@@ -144,6 +147,7 @@ std::vector<Observation> observe(const Calibration& truth, const Calibration& gu
     if (!el || !er || !guess_left.in_field(*el, 20) || !guess_right.in_field(*er, 20)) continue;
     const Vec3 w = marker_point(truth.arm, q);
     Observation o{q, {}, {}};
+    for (int j = 0; j < 3; ++j) o.q[j] = encoder_reading(q[j], encoder_counts_per_rev);
     bool seen = true;
     for (int cam = 0; cam < 2 && seen; ++cam) {
       const Camera& c = cam == 0 ? true_left : true_right;
@@ -192,6 +196,12 @@ Fit fit(const Calibration& guess, const std::vector<Observation>& obs, Cost cost
   using namespace Eigen::LevenbergMarquardtSpace;
   result.converged = status == RelativeReductionTooSmall || status == RelativeErrorTooSmall ||
                      status == RelativeErrorAndReductionTooSmall || status == CosinusTooSmall;
+  // A minimum that leaves the centroids pixels away is not the world: the model does not fit.
+  if (result.converged && result.rms_px > kFits_px) {
+    result.converged = false;
+    result.why = fmt::format("the image residual stays at {:.2f} px rms, above {} px: the model does not fit the observations",
+                             result.rms_px, kFits_px);
+  }
   return result;
 }
 

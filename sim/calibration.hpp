@@ -58,9 +58,10 @@ struct Observation {
 /// The arm visits `poses` seeded joint-space poses near `home`, each kept if the guessed
 /// cameras expect the marker inside both fields; the true cameras render it (noise and
 /// all) and each field's centroid is found as the pixel processors find the ball. A pose
-/// whose marker a camera does not see is skipped.
+/// whose marker a camera does not see is skipped. The joint angles recorded are what the
+/// encoders read (`encoder_counts_per_rev`, 0: the true angles).
 std::vector<Observation> observe(const Calibration& truth, const Calibration& guess, const Joints& home, int poses,
-                                 std::uint64_t seed, double threshold = 128);
+                                 std::uint64_t seed, double encoder_counts_per_rev = 0, double threshold = 128);
 
 enum class Cost { image, workspace };
 
@@ -73,7 +74,8 @@ struct Fit {
 };
 
 /// Minimises the chosen cost from `guess` over both cameras' poses and focal lengths
-/// and the arm's d2 and dg (16 parameters).
+/// and the arm's d2 and dg (16 parameters). Converged: the solver stopped at a minimum
+/// and the image residual there is under 1 px rms.
 Fit fit(const Calibration& guess, const std::vector<Observation>& obs, Cost cost, int max_iterations = 200);
 
 /// Workspace accuracy: points of the volume the ball flies through (around `target`,

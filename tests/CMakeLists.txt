@@ -103,6 +103,12 @@ foreach(c IN LISTS sweep_cases)
   set_tests_properties("tools/${sentence}" PROPERTIES TIMEOUT 180)
 endforeach()
 
+# `patchpanel calibrate` and `run --calibration` (issue 13).
+foreach(c round_trip bad_input)
+  add_test(NAME "tools/calibrate ${c}" COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/calibrate_test.py ${c} $<TARGET_FILE:patchpanel> ${PROJECT_SOURCE_DIR})
+  set_tests_properties("tools/calibrate ${c}" PROPERTIES TIMEOUT 180)
+endforeach()
+
 # Broken topology files, each refused with its one line (tests/topology/broken/EXPECTED),
 # and mutations of the Figure 4 file: patchpanel as a subprocess, as above.
 add_test(NAME "topology/every broken file of the corpus gives its one line, from topo and from run"

@@ -4,7 +4,7 @@ target_link_libraries(demos PUBLIC csp)
 
 find_package(nlohmann_json 3 REQUIRED)
 find_package(PNG REQUIRED)
-add_executable(patchpanel patchpanel.cpp juggle.cpp distributed.cpp host_record.cpp options.cpp output.cpp report.cpp sweep.cpp sweep_plan.cpp sweep_report.cpp bisect.cpp)
+add_executable(patchpanel patchpanel.cpp juggle.cpp distributed.cpp host_record.cpp options.cpp output.cpp report.cpp sweep.cpp sweep_plan.cpp sweep_report.cpp bisect.cpp calibrate.cpp)
 target_link_libraries(patchpanel PRIVATE demos nodes CLI11::CLI11 nlohmann_json::nlohmann_json PNG::PNG)
 # Distribution (node, launch) when Cyclone DDS was found (csp/dds); without it they say so.
 if(TARGET csp_dds)

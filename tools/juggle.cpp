@@ -21,6 +21,7 @@
 
 #include "csp/realtime.hpp"
 #include "csp/threads.hpp"
+#include "calibrate.hpp"
 #include "distributed.hpp"
 #include "host_record.hpp"
 #include "nodes/juggler.hpp"
@@ -104,6 +105,7 @@ int run(const RunOptions& o) {
 
   auto run = std::make_unique<nodes::JugglerRun>();
   run->scenario = nodes::scenario_from(topo, o.seed);
+  prepare_calibration(run->scenario, o.calibration_path, o.uncalibrated, o.seed, o.progress);
   for (const auto& i : o.impulses) run->scenario.perturbations.push_back({i[0], sim::Vec3(i[1], i[2], i[3])});
   // The log is made after the run from the records (tools/report.hpp); its streams are
   // recorded only when it is asked for.
@@ -339,6 +341,7 @@ int trials(const TrialOptions& o) {
     }
     auto run = std::make_unique<nodes::JugglerRun>();
     run->scenario = nodes::scenario_from(topo, o.seed * 1000 + static_cast<std::uint64_t>(i));
+    prepare_calibration(run->scenario, "", false, o.seed * 1000 + static_cast<std::uint64_t>(i), false);
     const sim::Vec3 target = run->scenario.plant.target_apex_m;
     run->scenario.ball_start_m = sim::Vec3(target.x() + o.box_xy_m * u(rng), target.y() + o.box_xy_m * u(rng), z(rng));
     run->scenario.ball_velocity_m_s = sim::Vec3(o.v_xy_m_s * u(rng), o.v_xy_m_s * u(rng), o.v_z_m_s * u(rng));

@@ -38,6 +38,8 @@ struct RunOptions {
   bool keep_log = false;               // keep the log's streams in the record without writing a log
   bool progress = true;
   bool predictor_off = false;
+  std::string calibration_path;  // --calibration FILE: the cameras and arm as calibrated
+  bool uncalibrated = false;     // --uncalibrated: juggle with the drawings
   double spin_us = 0;        // real time: watch for a message this long before sleeping
   std::size_t threads = 1;  // real time: kernels (threads) to spread processors over; 0: one per processor
   std::vector<std::array<double, 4>> impulses;  // t_s, dv x, y, z

@@ -9,6 +9,7 @@
 #include <cstring>
 #include <exception>
 
+#include "calibrate.hpp"
 #include "commstime.hpp"
 #include "distributed.hpp"
 #ifdef PATCHPANEL_HAVE_DDS
@@ -62,6 +63,11 @@ int main(int argc, char** argv) {
       ->check(tools::ending_in(".png", "PNG"));
   run->add_option("--record", ro.record_path, "write this host's record of the run as JSON (for 'patchpanel merge')");
   run->add_flag("--no-predictor", ro.predictor_off, "switch the predictor off (the observer's estimate is used as if current)");
+  run->add_option("--calibration", ro.calibration_path,
+                  "the cameras and arm as `patchpanel calibrate` found them (default: calibrate first, if the world "
+                  "differs from its drawings)")
+      ->check(CLI::ExistingFile);
+  run->add_flag("--uncalibrated", ro.uncalibrated, "juggle with the cameras and arm as drawn, not calibrated");
   std::vector<std::string> impulses;
   run->add_option("--impulse", impulses, "push the ball at a time: T,DVX,DVY,DVZ (s, m/s); repeatable")->check(tools::impulse());
   bool quiet = false;
@@ -113,6 +119,9 @@ int main(int argc, char** argv) {
   node->add_option("--log", no.log_path, "write the CSV log (the host of the plant and the logger only)");
   node->add_option("--figure", no.figure_path, "write Figure 2 as PNG (the plant's host only)")->check(tools::ending_in(".png", "PNG"));
   node->add_flag("--no-predictor", no.predictor_off, "switch the predictor off (give it on every host)");
+  node->add_option("--calibration", no.calibration_path, "the cameras and arm as calibrated, as for `run` (give it on every host)")
+      ->check(CLI::ExistingFile);
+  node->add_flag("--uncalibrated", no.uncalibrated, "juggle with the cameras and arm as drawn (give it on every host)");
   node->add_option("--security", no.security_dir, "DDS Security: the credentials' directory (patchpanel certs), over the file's [security]");
   node->add_flag("--record-log", no.keep_log, "keep the log's streams in the record (for `merge --log`)");
   bool node_quiet = false;
@@ -187,6 +196,22 @@ int main(int argc, char** argv) {
   sweep_merge->add_option("dirs", merge_dirs, "the shards' --out directories")->required()->check(CLI::ExistingDirectory);
   sweep_merge->add_option("--out", merge_out, "directory of the joined results")->required();
 
+  tools::CalibrateOptions co;
+  auto* cal = app.add_subcommand("calibrate", "calibrate the cameras and the arm as Appendix A does, from a marker on the "
+                                              "paddle; write the calibration `run --calibration` reads (docs/calibration.md)");
+  cal->add_option("topology", co.topology, "topology file")->required()->check(CLI::ExistingFile);
+  cal->add_option("--set", co.settings, "change a value of the file before it is checked, as for `run` (e.g. "
+                                        "scenario.camera_position_error_m=0.05)");
+  cal->add_option("--seed", co.seed, "the world's seed, as `run --seed`: which errors its cameras and arm have")
+      ->check(tools::integer_in(0, UINT64_MAX))
+      ->capture_default_str();
+  cal->add_option("--poses", co.poses, "joint-space poses the arm visits")->check(tools::integer_in(8, 100000))->capture_default_str();
+  cal->add_option("--cost", co.cost, "image (the paper's) or workspace (Hollerbach's)")
+      ->check(CLI::IsMember({"image", "workspace"}))
+      ->capture_default_str();
+  cal->add_option("--out", co.out_path, "the calibration file to write (TOML)")->required();
+  cal->add_option("--trace", co.trace_path, "write the cost after each iteration, for both costs from the same guesses (CSV)");
+
   std::string topo_path, dot_path;
   auto* topo = app.add_subcommand("topo", "validate a topology file and print its summary");
   topo->add_option("topology", topo_path, "topology file")->required()->check(CLI::ExistingFile);
@@ -234,6 +259,7 @@ int main(int argc, char** argv) {
         return tools::launch(lo);
       }
       if (*merge) return tools::merge(mo);
+      if (*cal) return tools::calibrate(co);
       if (*sweep) {
         std::string command = "patchpanel";
         for (int i = 1; i < argc; ++i) {

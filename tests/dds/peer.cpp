@@ -162,6 +162,9 @@ int main(int argc, char** argv) {
     cfg.self = writes ? 0 : 1;
     cfg.domain = std::stoi(argv[3]);
     cfg.fingerprint = "0123456789abcdef";
+    // No case here tests a lost peer: a lease long enough that a loaded machine (CI under
+    // ThreadSanitizer) does not take a slow peer for a gone one, as 50 ms once did.
+    cfg.lease_ns = csp::milliseconds(2000);
     if (const char* a = std::getenv("DDS_PEER_ADDRESSES")) {
       const std::string s = a;
       cfg.addresses = {s.substr(0, s.find(',')), s.substr(s.find(',') + 1)};

@@ -24,6 +24,7 @@ struct Juggle {
     nodes::register_juggler(registry);
     topo = topology::load(PATCHPANEL_SOURCE_DIR "/topology/yale_juggler.toml", registry, settings);
     run->scenario = nodes::scenario_from(topo, seed);
+    REQUIRE(nodes::calibrate(run->scenario, 40, seed).fit.converged);  // as `run` does first
     net = std::make_unique<topology::Network>(k, topo, registry, run.get());
   }
 };
@@ -80,6 +81,7 @@ TEST_CASE("on the wall clock the network juggles with every processor on a threa
   const topology::Topology topo = topology::load(PATCHPANEL_SOURCE_DIR "/topology/yale_juggler.toml", registry);
   auto run = std::make_unique<nodes::JugglerRun>();
   run->scenario = nodes::scenario_from(topo, 1);
+  REQUIRE(nodes::calibrate(run->scenario, 40, 1).fit.converged);
   std::vector<std::unique_ptr<csp::Kernel>> kernels;
   std::map<std::string, csp::Kernel*> of;
   for (const auto& p : topo.processors) {

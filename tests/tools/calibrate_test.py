@@ -1,0 +1,126 @@
+#!/usr/bin/env python3
+"""`patchpanel calibrate` and `run --calibration` as a user runs them (issue 13).
+
+usage: calibrate_test.py CASE PATCHPANEL SOURCE_DIR
+Each CASE is one ctest test (tests/CMakeLists.txt), in a temporary directory of its own.
+"""
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+
+PATCHPANEL = SOURCE = WORK = None
+failures = []
+
+
+def fail(msg):
+    failures.append(msg)
+
+
+def juggler():
+    return os.path.join(SOURCE, "topology", "yale_juggler.toml")
+
+
+def run(args, timeout=120):
+    try:
+        p = subprocess.run([PATCHPANEL, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=timeout, cwd=WORK)
+    except subprocess.TimeoutExpired:
+        fail(f"{' '.join(args)}: still running after {timeout} s (killed)")
+        return None, "", ""
+    return p.returncode, p.stdout.decode("utf-8", "replace"), p.stderr.decode("utf-8", "replace")
+
+
+def summary(args):
+    out = os.path.join(WORK, "s.json")
+    rc, so, se = run(["run", juggler(), "--quiet", "--summary-json", out, *args])
+    if rc != 0:
+        fail(f"run {' '.join(args)}: exit {rc}: {se.strip()}")
+        return {}
+    with open(out) as f:
+        return json.load(f)
+
+
+def case_round_trip():
+    """calibrate writes a file; run --calibration juggles with it as run's own calibration does; uncalibrated drops."""
+    cal = os.path.join(WORK, "cal.toml")
+    for seed in ["1", "5"]:
+        rc, so, se = run(["calibrate", juggler(), "--seed", seed, "--out", cal])
+        m = re.search(r"triangulation ([0-9.]+) mm rms, ([0-9.]+) mm max over the juggle's volume \(uncalibrated: ([0-9.]+) mm", so)
+        if rc != 0 or not m or not os.path.exists(cal):
+            fail(f"calibrate --seed {seed}: exit {rc}: {so.strip()} {se.strip()}")
+            continue
+        rms, worst, before = map(float, m.groups())
+        if rms > 1.0 or before < 20:
+            fail(f"calibrate --seed {seed}: {rms} mm rms from {before} mm uncalibrated (target <= 1 mm)")
+        given = summary(["--seed", seed, "--duration", "40", "--calibration", cal])
+        own = summary(["--seed", seed, "--duration", "40"])
+        drawn = summary(["--seed", seed, "--duration", "40", "--uncalibrated"])
+        if given.get("drops") != 0 or given.get("hits", 0) < 50:
+            fail(f"seed {seed}, --calibration: {given.get('hits')} hits, {given.get('drops')} drops in 40 s")
+        if own.get("hits") != given.get("hits") or own.get("drops") != given.get("drops"):
+            fail(f"seed {seed}: run's own calibration gives {own.get('hits')} hits, {own.get('drops')} drops; the file's "
+                 f"{given.get('hits')}, {given.get('drops')}")
+        if drawn.get("drops", 0) < 5:
+            fail(f"seed {seed}, --uncalibrated: {drawn.get('drops')} drops in 40 s (the drawings are 5 cm and 2 degrees off)")
+    # run says that it calibrated first, in one line, unless quiet.
+    rc, so, se = run(["run", juggler(), "--duration", "1"])
+    lines = [l for l in se.replace("\r", "\n").splitlines() if l.startswith("calibrated first")]
+    if rc != 0 or len(lines) != 1 or "no --calibration given" not in lines[0]:
+        fail(f"run without --calibration: exit {rc}, said {se!r}")
+
+
+def case_bad_input():
+    """A bad calibration file is one line naming its place; a calibration that does not converge is one line, exit 1."""
+    def write(name, text):
+        p = os.path.join(WORK, name)
+        with open(p, "w") as f:
+            f.write(text)
+        return p
+    good = os.path.join(WORK, "good.toml")
+    rc, so, se = run(["calibrate", juggler(), "--out", good])
+    if rc != 0:
+        return fail(f"calibrate: exit {rc}: {se.strip()}")
+    text = open(good).read()
+    cases = [
+        (text.replace("fx_px", "focal_px", 1), ":9:1: unknown key 'focal_px' in [[camera]]; known: name, position_m, look_at_m, up, fx_px, fy_px"),
+        (text.replace("[arm]", "[armm]"), ":20:2: unknown key 'armm' in a calibration file; known: camera, arm"),
+        (re.sub(r"d2_m = [0-9.e-]+", "d2_m = \"wide\"", text), ":21:8: 'd2_m' must be a finite number"),
+        (text.replace('name = "right"', 'name = "left"'), ":12:1: camera 2 must be name = \"right\""),
+        ("[[camera]\n", ":1:10: "),
+    ]
+    for i, (t, tail) in enumerate(cases):
+        p = write(f"bad{i}.toml", t)
+        rc, so, se = run(["run", juggler(), "--duration", "1", "--calibration", p])
+        if rc != 2 or not se.startswith(f"patchpanel: {p}{tail}") or se.count("\n") != 1:
+            fail(f"bad file {i}: exit {rc}, said {se!r}; expected exit 2 and 'patchpanel: {p}{tail}...'")
+    # Encoders of 16 counts a turn: the joint angles recorded are 0.4 rad coarse, and no
+    # camera or arm fits them; one line, exit 1, and no file.
+    out = os.path.join(WORK, "none.toml")
+    rc, so, se = run(["calibrate", juggler(), "--out", out, "--set", "scenario.encoder_counts_per_rev=16"])
+    want = "patchpanel: the calibration did not converge: the image residual stays at"
+    if rc != 1 or not se.startswith(want) or se.count("\n") != 1 or os.path.exists(out):
+        fail(f"non-convergence: exit {rc}, said {se!r}, file {'written' if os.path.exists(out) else 'not written'}; "
+             f"expected exit 1 and {want!r}...")
+
+
+def main():
+    global PATCHPANEL, SOURCE, WORK
+    case, PATCHPANEL, SOURCE = sys.argv[1], os.path.abspath(sys.argv[2]), os.path.abspath(sys.argv[3])
+    WORK = tempfile.mkdtemp(prefix=f"calibrate_{case}_")
+    try:
+        globals()["case_" + case]()
+    finally:
+        if not failures:
+            shutil.rmtree(WORK, ignore_errors=True)
+    for f in failures:
+        print("FAIL:", f)
+    if failures:
+        print("(files kept in", WORK + ")")
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
