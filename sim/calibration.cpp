@@ -6,6 +6,7 @@
 // Eigen's Levenberg-Marquardt (unsupported/, shipped with libeigen3-dev).
 #include <unsupported/Eigen/NonLinearOptimization>
 #include <unsupported/Eigen/NumericalDiff>
+#include <Eigen/SVD>
 
 #include <algorithm>
 #include <cmath>
@@ -192,6 +193,19 @@ Fit fit(const Calibration& guess, const std::vector<Observation>& obs, Cost cost
   }
   result.k = at(guess, x);
   result.rms_px = image_rms(result.k, obs);
+  // Conditioning: the Jacobian's singular values, each parameter scaled by the size of
+  // its error (0.05 rad, 0.05 m, 10 %, 1 cm), so that a step of one in each is alike.
+  Eigen::MatrixXd jac(f.values(), kParams);
+  diff.df(x, jac);
+  for (int i = 0; i < 2; ++i) {
+    for (int j = 0; j < 3; ++j) jac.col(7 * i + j) *= 0.05;
+    for (int j = 3; j < 6; ++j) jac.col(7 * i + j) *= 0.05;
+    jac.col(7 * i + 6) *= 0.10;
+  }
+  jac.col(14) *= 0.01;
+  jac.col(15) *= 0.01;
+  const Eigen::VectorXd sv = Eigen::JacobiSVD<Eigen::MatrixXd>(jac).singularValues();
+  result.condition = sv[sv.size() - 1] > 0 ? sv[0] / sv[sv.size() - 1] : INFINITY;
   result.why = status_text(status);
   using namespace Eigen::LevenbergMarquardtSpace;
   result.converged = status == RelativeReductionTooSmall || status == RelativeErrorTooSmall ||

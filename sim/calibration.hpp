@@ -69,6 +69,7 @@ struct Fit {
   Calibration k;
   std::vector<double> cost;  // after each iteration, the first the guess's
   double rms_px = 0;         // the image-space residual at the end, pixels
+  double condition = 0;      // of the cost's Jacobian at the end, each parameter in units of its error's size
   bool converged = false;
   std::string why;           // what the solver said at the end
 };

@@ -153,8 +153,8 @@ int calibrate(const CalibrateOptions& o) {
   const sim::Cost cost = o.cost == "workspace" ? sim::Cost::workspace : sim::Cost::image;
   nodes::Scenario other = sc;  // the other cost, from the same guesses, for the trace
   const nodes::CalibrationRun r = nodes::calibrate(sc, o.poses, o.seed, cost);
-  fmt::print("{} poses seen of {}; {} cost: {} iterations ({}), image residual {:.3f} px rms, {:.3f} s\n", r.poses_seen, o.poses,
-             o.cost, r.fit.cost.size() - 1, r.fit.why, r.fit.rms_px, r.seconds);
+  fmt::print("{} poses seen of {}; {} cost: {} iterations ({}), image residual {:.3f} px rms, condition {:.3g}, {:.3f} s\n",
+             r.poses_seen, o.poses, o.cost, r.fit.cost.size() - 1, r.fit.why, r.fit.rms_px, r.fit.condition, r.seconds);
   fmt::print("workspace accuracy against the world as built: triangulation {:.2f} mm rms, {:.2f} mm max over the juggle's "
              "volume (uncalibrated: {:.1f} mm rms); the marker by the arm's kinematics {:.2f} mm rms, {:.2f} mm max\n",
              r.after.triangulation_rms_mm, r.after.triangulation_max_mm, r.before.triangulation_rms_mm, r.after.kinematics_rms_mm,

@@ -105,7 +105,8 @@ int run(const RunOptions& o) {
 
   auto run = std::make_unique<nodes::JugglerRun>();
   run->scenario = nodes::scenario_from(topo, o.seed);
-  prepare_calibration(run->scenario, o.calibration_path, o.uncalibrated, o.seed, o.progress);
+  // `run` says that it calibrated; a node does not (its stderr is the start barrier's one line).
+  prepare_calibration(run->scenario, o.calibration_path, o.uncalibrated, o.seed, o.progress && o.host.empty());
   for (const auto& i : o.impulses) run->scenario.perturbations.push_back({i[0], sim::Vec3(i[1], i[2], i[3])});
   // The log is made after the run from the records (tools/report.hpp); its streams are
   // recorded only when it is asked for.
