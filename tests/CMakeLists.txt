@@ -70,6 +70,7 @@ set(patchpanel_cases
   "integers:an integer option with a sign, an exponent or past 2^64 is refused in one line"
   "impulse:an --impulse that is not four finite numbers is refused in one line"
   "figure_png:a --figure that is not .png is refused in one line"
+  "trials_picture:trials --picture writes the domain of attraction as a PNG of two 420-pixel panels, and refuses a name not ending in .png"
   "outputs_first:an output that cannot be opened is refused before the run, exit status 2"
   "full_disk:a failed write at the end is exit status 1 in one line, the other outputs written"
   "one_line:a message is one line whatever the names hold, and /dev/zero is read only up to 64 MiB"

@@ -3,6 +3,7 @@
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -333,6 +334,8 @@ int trials(const TrialOptions& o) {
   std::mt19937_64 rng(o.seed);
   std::uniform_real_distribution<double> u(-1, 1), z(o.z_min_m, o.z_max_m);
   int steady = 0;
+  Output picture(o.picture_path, "--picture");  // opened before the trials: a bad path costs none
+  std::vector<TrialStart> starts;
   const auto start = std::chrono::steady_clock::now();
   if (g_interrupted) return interrupted_start();
   for (int i = 0; i < o.trials; ++i) {
@@ -362,6 +365,7 @@ int trials(const TrialOptions& o) {
     }
     const bool ok = r.drops == 0 && good == 5;
     steady += ok;
+    starts.push_back({run->scenario.ball_start_m, run->scenario.ball_velocity_m_s, ok});
     const sim::Vec3& b = run->scenario.ball_start_m;
     const sim::Vec3& v = run->scenario.ball_velocity_m_s;
     fmt::print("trial {:3}: start ({:.3f}, {:.3f}, {:.3f}) m, ({:+.2f}, {:+.2f}, {:+.2f}) m/s: {} impacts, {} hits, {} drops: {}\n", i,
@@ -370,6 +374,15 @@ int trials(const TrialOptions& o) {
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   fmt::print("{} of {} trials ({:.0f} %) reached steady juggling within 20 impacts ({:.1f} s wall)\n", steady, o.trials,
              100.0 * steady / std::max(1, o.trials), wall);
+  if (picture.open()) {
+    const sim::Vec3 target = nodes::scenario_from(topo, o.seed).plant.target_apex_m;
+    write_png(picture.file(), picture.path(), trials_picture(starts, target, o.box_xy_m, o.z_min_m, o.z_max_m));
+    if (const std::string e = picture.close(); !e.empty()) {
+      fmt::print(stderr, "patchpanel: {}\n", e);
+      return 1;
+    }
+    fmt::print("picture: {}\n", o.picture_path);
+  }
   return 0;
 }
 

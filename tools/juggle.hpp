@@ -55,6 +55,7 @@ struct TrialOptions {
   double z_min_m = 0.4, z_max_m = 0.9;
   double v_xy_m_s = 0.3;        // initial horizontal velocity within ± this
   double v_z_m_s = 1.0;         // initial vertical velocity within ± this
+  std::string picture_path;     // --picture F.png: the starts coloured by outcome
 };
 
 /// Runs the trials; returns the process exit status (130 if interrupted).

@@ -84,6 +84,8 @@ int main(int argc, char** argv) {
   trials->add_option("--z-max", to.z_max_m, "highest start height, m")->check(tools::number_in(0.1, 2.0));
   trials->add_option("--v-xy", to.v_xy_m_s, "initial horizontal speed within ± this, m/s")->check(tools::number_in(0.0, 2.0));
   trials->add_option("--v-z", to.v_z_m_s, "initial vertical speed within ± this, m/s")->check(tools::number_in(0.0, 5.0));
+  trials->add_option("--picture", to.picture_path, "write the domain of attraction as PNG: the starts, green if steady, red if not")
+      ->check(tools::ending_in(".png", "PNG"));
 
   tools::MergeOptions mo;
   auto* merge = app.add_subcommand("merge", "make a run's summary, log and figure from its host records (run --record)");

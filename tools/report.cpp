@@ -391,4 +391,57 @@ int write_outputs(const Merge& m, Output& summary, Output& figure, Output& log,
   return 0;
 }
 
+cv::Mat trials_picture(const std::vector<TrialStart>& trials, const sim::Vec3& target, double box_xy_m, double z_min_m,
+                       double z_max_m) {
+  constexpr int kPanel = 420, kMargin = 50;
+  cv::Mat img(kPanel + 2 * kMargin + 20, 2 * kPanel + 3 * kMargin, CV_8UC3, cv::Scalar(255, 255, 255));
+  const double h = std::max(0.05, box_xy_m * 1.25);  // half the horizontal range shown, m
+  const double z_lo = std::max(0.0, z_min_m - 0.1), z_hi = z_max_m + 0.1;
+  struct Axis {
+    int index;
+    double lo, hi;
+    const char* name;
+  };
+  const Axis ax{0, target.x() - h, target.x() + h, "X (m)"}, ay{1, target.y() - h, target.y() + h, "Y (m)"};
+  const Axis az{2, z_lo, z_hi, "Z (m)"};
+  const std::pair<Axis, Axis> panels[2] = {{ax, ay}, {ax, az}};
+  const char* titles[2] = {"start, X-Y (velocity: 0.1 s of it)", "start, X-Z"};
+  int steady = 0;
+  for (const TrialStart& t : trials) steady += t.steady;
+  for (int p = 0; p < 2; ++p) {
+    const Axis& u = panels[p].first;
+    const Axis& v = panels[p].second;
+    const cv::Point origin(kMargin + p * (kPanel + kMargin), kMargin);
+    auto to_px = [&](const sim::Vec3& x) {
+      const double fu = (x[u.index] - u.lo) / (u.hi - u.lo), fv = (x[v.index] - v.lo) / (v.hi - v.lo);
+      return cv::Point(origin.x + static_cast<int>(fu * kPanel), origin.y + kPanel - static_cast<int>(fv * kPanel));
+    };
+    cv::rectangle(img, cv::Rect(origin, cv::Size(kPanel, kPanel)), cv::Scalar(0, 0, 0), 1);
+    // The box the starts were drawn from.
+    const sim::Vec3 lo(target.x() - box_xy_m, target.y() - box_xy_m, z_min_m), hi(target.x() + box_xy_m, target.y() + box_xy_m, z_max_m);
+    cv::rectangle(img, to_px(lo), to_px(hi), cv::Scalar(150, 150, 150), 1, cv::LINE_AA);
+    for (const TrialStart& t : trials) {
+      const cv::Scalar colour = t.steady ? cv::Scalar(40, 160, 40) : cv::Scalar(30, 30, 210);
+      if (p == 0) cv::line(img, to_px(t.p), to_px(t.p + 0.1 * t.v), colour, 1, cv::LINE_AA);
+      cv::circle(img, to_px(t.p), 4, colour, cv::FILLED, cv::LINE_AA);
+    }
+    cv::drawMarker(img, to_px(target), cv::Scalar(0, 0, 0), cv::MARKER_CROSS, 14, 2);
+    cv::putText(img, titles[p], {origin.x, origin.y - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    for (int k = 0; k <= 4; ++k) {
+      const double fu = u.lo + (u.hi - u.lo) * k / 4, fv = v.lo + (v.hi - v.lo) * k / 4;
+      cv::putText(img, fmt::format("{:.2f}", fu), {origin.x + k * kPanel / 4 - 14, origin.y + kPanel + 16},
+                  cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(60, 60, 60), 1, cv::LINE_AA);
+      cv::putText(img, fmt::format("{:.2f}", fv), {origin.x - 42, origin.y + kPanel - k * kPanel / 4 + 4},
+                  cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(60, 60, 60), 1, cv::LINE_AA);
+    }
+    cv::putText(img, u.name, {origin.x + kPanel / 2 - 20, origin.y + kPanel + 34}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
+                cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    cv::putText(img, v.name, {origin.x + 4, origin.y + 14}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  }
+  cv::putText(img, fmt::format("{} of {} trials steady (green), {} not (red); grey: the box the starts were drawn from", steady,
+                               trials.size(), trials.size() - static_cast<std::size_t>(steady)),
+              {kMargin, kPanel + 2 * kMargin + 8}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  return img;
+}
+
 }  // namespace tools

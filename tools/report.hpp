@@ -65,6 +65,17 @@ struct ApexStats {
 };
 ApexStats apex_stats(const nodes::PlantRecord& r, const std::array<double, 3>& target);
 
+/// One trial's start and outcome, for the picture of the domain of attraction.
+struct TrialStart {
+  sim::Vec3 p, v;
+  bool steady;
+};
+/// `patchpanel trials --picture`: the trials' initial positions in the X-Y and X-Z planes
+/// (and their horizontal velocities as short lines), green if steady, red if not, the
+/// target marked; the box they were drawn from outlined. A BGR image.
+cv::Mat trials_picture(const std::vector<TrialStart>& trials, const sim::Vec3& target, double box_xy_m, double z_min_m,
+                       double z_max_m);
+
 /// Writes each output that is open (summary, figure, log, in that order), prints the
 /// report line and where each went; returns 0, or 1 after one line on stderr if an
 /// output failed (the others are still written). `extra` adds failures and lines from

@@ -86,6 +86,26 @@ def case_figure_png():
         failures.append("f.jpg was written")
 
 
+def case_trials_picture():
+    """trials --picture writes the picture of the starts (a PNG of two panels) beside the tally; --picture f.jpg is refused."""
+    rc, so, se = pp("trials", yale(), "--trials", "6", "--duration", "12", "--box-xy", "0.25", "--picture", "doa.png", timeout=120)
+    m = [l for l in so.splitlines() if "trials (" in l]
+    if rc != 0 or not m or "picture: doa.png" not in so:
+        return failures.append(f"trials --picture: exit {rc}: {so!r} {se!r}")
+    steady = int(m[0].split()[0])
+    with open("doa.png", "rb") as f:
+        head = f.read(24)
+    if head[:8] != b"\x89PNG\r\n\x1a\n":
+        return failures.append("doa.png is not a PNG")
+    width, height = int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
+    if (width, height) != (990, 540):
+        failures.append(f"doa.png is {width}x{height}, expected 990x540 (two 420-pixel panels)")
+    if steady > 6:
+        failures.append(f"{steady} steady of 6")
+    expect(["trials", yale(), "--picture", "doa.jpg"], 2,
+           "patchpanel: --picture: 'doa.jpg' does not end in .png; only PNG is written; see 'patchpanel --help'")
+
+
 def case_outputs_first():
     """A bad output path is found before the run starts (a real-time run of 60 s), exit 2."""
     missing = os.path.join(os.getcwd(), "no", "such", "dir")
