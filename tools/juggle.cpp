@@ -336,6 +336,7 @@ int trials(const TrialOptions& o) {
   int steady = 0;
   Output picture(o.picture_path, "--picture");  // opened before the trials: a bad path costs none
   std::vector<TrialStart> starts;
+  sim::Vec3 apex = sim::Vec3::Zero();  // the target, for the picture (every trial's is the file's)
   const auto start = std::chrono::steady_clock::now();
   if (g_interrupted) return interrupted_start();
   for (int i = 0; i < o.trials; ++i) {
@@ -347,6 +348,7 @@ int trials(const TrialOptions& o) {
     run->scenario = nodes::scenario_from(topo, o.seed * 1000 + static_cast<std::uint64_t>(i));
     prepare_calibration(run->scenario, "", false, o.seed * 1000 + static_cast<std::uint64_t>(i), false);
     const sim::Vec3 target = run->scenario.plant.target_apex_m;
+    apex = target;
     run->scenario.ball_start_m = sim::Vec3(target.x() + o.box_xy_m * u(rng), target.y() + o.box_xy_m * u(rng), z(rng));
     run->scenario.ball_velocity_m_s = sim::Vec3(o.v_xy_m_s * u(rng), o.v_xy_m_s * u(rng), o.v_z_m_s * u(rng));
     run->scenario.reserve_after_s = 1e9;  // one ball per trial
@@ -375,8 +377,7 @@ int trials(const TrialOptions& o) {
   fmt::print("{} of {} trials ({:.0f} %) reached steady juggling within 20 impacts ({:.1f} s wall)\n", steady, o.trials,
              100.0 * steady / std::max(1, o.trials), wall);
   if (picture.open()) {
-    const sim::Vec3 target = nodes::scenario_from(topo, o.seed).plant.target_apex_m;
-    write_png(picture.file(), picture.path(), trials_picture(starts, target, o.box_xy_m, o.z_min_m, o.z_max_m));
+    write_png(picture.file(), picture.path(), trials_picture(starts, apex, o.box_xy_m, o.z_min_m, o.z_max_m));
     if (const std::string e = picture.close(); !e.empty()) {
       fmt::print(stderr, "patchpanel: {}\n", e);
       return 1;

@@ -22,36 +22,24 @@ std::string named(const std::string& s) { return "'" + topology::shown(s) + "'";
 
 sim::Vec3 vec(const std::array<double, 3>& a) { return sim::Vec3(a[0], a[1], a[2]); }
 
-// The paper's Figure 2: the ball's trajectory in the X-Y, X-Z and Y-Z planes.
-cv::Mat figure2(const nodes::PlantRecord& r, const sim::Vec3& target) {
-  constexpr int kPanel = 420, kMargin = 50;
-  cv::Mat img(kPanel + 2 * kMargin, 3 * kPanel + 4 * kMargin, CV_8UC3, cv::Scalar(255, 255, 255));
-  struct Axis {
-    int index;
-    double lo, hi;
-    const char* name;
-  };
-  const double h = 0.35;  // horizontal half-range around the target, m
-  const Axis ax{0, target.x() - h, target.x() + h, "X (m)"}, ay{1, target.y() - h, target.y() + h, "Y (m)"};
-  const Axis az{2, -0.05, target.z() + 0.2, "Z (m)"};
-  const std::pair<Axis, Axis> panels[3] = {{ax, ay}, {ax, az}, {ay, az}};
-  const char* titles[3] = {"(i) X-Y projection", "(ii) X-Z projection", "(iii) Y-Z projection"};
-  for (int p = 0; p < 3; ++p) {
-    // References, not a structured binding: clang before 16 cannot capture one in to_px.
-    const Axis& u = panels[p].first;
-    const Axis& v = panels[p].second;
-    const cv::Point origin(kMargin + p * (kPanel + kMargin), kMargin);
-    auto to_px = [&](const sim::Vec3& x) {
-      const double fu = (x[u.index] - u.lo) / (u.hi - u.lo), fv = (x[v.index] - v.lo) / (v.hi - v.lo);
-      return cv::Point(origin.x + static_cast<int>(fu * kPanel), origin.y + kPanel - static_cast<int>(fv * kPanel));
-    };
-    cv::rectangle(img, cv::Rect(origin, cv::Size(kPanel, kPanel)), cv::Scalar(0, 0, 0), 1);
-    for (std::size_t i = 1; i < r.trajectory.size(); ++i) {
-      if (r.trajectory[i].first - r.trajectory[i - 1].first > 0.05) continue;  // a re-serve
-      cv::line(img, to_px(r.trajectory[i - 1].second), to_px(r.trajectory[i].second), cv::Scalar(160, 60, 20), 1, cv::LINE_AA);
-    }
-    cv::drawMarker(img, to_px(target), cv::Scalar(0, 0, 220), cv::MARKER_CROSS, 14, 2);
-    cv::putText(img, titles[p], {origin.x, origin.y - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+// One panel of a picture: u against v, kPanel pixels square with its top-left at origin.
+constexpr int kPanel = 420, kMargin = 50;
+struct Axis {
+  int index;
+  double lo, hi;
+  const char* name;
+};
+struct Panel {
+  Axis u, v;
+  cv::Point origin;
+  cv::Point px(const sim::Vec3& x) const {
+    const double fu = (x[u.index] - u.lo) / (u.hi - u.lo), fv = (x[v.index] - v.lo) / (v.hi - v.lo);
+    return cv::Point(origin.x + static_cast<int>(fu * kPanel), origin.y + kPanel - static_cast<int>(fv * kPanel));
+  }
+  void frame(cv::Mat& img) const { cv::rectangle(img, cv::Rect(origin, cv::Size(kPanel, kPanel)), cv::Scalar(0, 0, 0), 1); }
+  // The title above it, five ticks along each axis and the axes' names.
+  void labels(cv::Mat& img, const char* title) const {
+    cv::putText(img, title, {origin.x, origin.y - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
     for (int k = 0; k <= 4; ++k) {
       const double fu = u.lo + (u.hi - u.lo) * k / 4, fv = v.lo + (v.hi - v.lo) * k / 4;
       cv::putText(img, fmt::format("{:.2f}", fu), {origin.x + k * kPanel / 4 - 14, origin.y + kPanel + 16},
@@ -62,6 +50,27 @@ cv::Mat figure2(const nodes::PlantRecord& r, const sim::Vec3& target) {
     cv::putText(img, u.name, {origin.x + kPanel / 2 - 20, origin.y + kPanel + 34}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
                 cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
     cv::putText(img, v.name, {origin.x + 4, origin.y + 14}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  }
+};
+
+// The paper's Figure 2: the ball's trajectory in the X-Y, X-Z and Y-Z planes.
+cv::Mat figure2(const nodes::PlantRecord& r, const sim::Vec3& target) {
+  cv::Mat img(kPanel + 2 * kMargin, 3 * kPanel + 4 * kMargin, CV_8UC3, cv::Scalar(255, 255, 255));
+  const double h = 0.35;  // horizontal half-range around the target, m
+  const Axis ax{0, target.x() - h, target.x() + h, "X (m)"}, ay{1, target.y() - h, target.y() + h, "Y (m)"};
+  const Axis az{2, -0.05, target.z() + 0.2, "Z (m)"};
+  const std::pair<Axis, Axis> axes[3] = {{ax, ay}, {ax, az}, {ay, az}};
+  const char* titles[3] = {"(i) X-Y projection", "(ii) X-Z projection", "(iii) Y-Z projection"};
+  for (int p = 0; p < 3; ++p) {
+    const Panel panel{axes[p].first, axes[p].second, cv::Point(kMargin + p * (kPanel + kMargin), kMargin)};
+    panel.frame(img);
+    for (std::size_t i = 1; i < r.trajectory.size(); ++i) {
+      if (r.trajectory[i].first - r.trajectory[i - 1].first > 0.05) continue;  // a re-serve
+      cv::line(img, panel.px(r.trajectory[i - 1].second), panel.px(r.trajectory[i].second), cv::Scalar(160, 60, 20), 1,
+               cv::LINE_AA);
+    }
+    cv::drawMarker(img, panel.px(target), cv::Scalar(0, 0, 220), cv::MARKER_CROSS, 14, 2);
+    panel.labels(img, titles[p]);
   }
   return img;
 }
@@ -393,50 +402,28 @@ int write_outputs(const Merge& m, Output& summary, Output& figure, Output& log,
 
 cv::Mat trials_picture(const std::vector<TrialStart>& trials, const sim::Vec3& target, double box_xy_m, double z_min_m,
                        double z_max_m) {
-  constexpr int kPanel = 420, kMargin = 50;
   cv::Mat img(kPanel + 2 * kMargin + 20, 2 * kPanel + 3 * kMargin, CV_8UC3, cv::Scalar(255, 255, 255));
   const double h = std::max(0.05, box_xy_m * 1.25);  // half the horizontal range shown, m
   const double z_lo = std::max(0.0, z_min_m - 0.1), z_hi = z_max_m + 0.1;
-  struct Axis {
-    int index;
-    double lo, hi;
-    const char* name;
-  };
   const Axis ax{0, target.x() - h, target.x() + h, "X (m)"}, ay{1, target.y() - h, target.y() + h, "Y (m)"};
   const Axis az{2, z_lo, z_hi, "Z (m)"};
-  const std::pair<Axis, Axis> panels[2] = {{ax, ay}, {ax, az}};
+  const std::pair<Axis, Axis> axes[2] = {{ax, ay}, {ax, az}};
   const char* titles[2] = {"start, X-Y (velocity: 0.1 s of it)", "start, X-Z"};
   int steady = 0;
   for (const TrialStart& t : trials) steady += t.steady;
   for (int p = 0; p < 2; ++p) {
-    const Axis& u = panels[p].first;
-    const Axis& v = panels[p].second;
-    const cv::Point origin(kMargin + p * (kPanel + kMargin), kMargin);
-    auto to_px = [&](const sim::Vec3& x) {
-      const double fu = (x[u.index] - u.lo) / (u.hi - u.lo), fv = (x[v.index] - v.lo) / (v.hi - v.lo);
-      return cv::Point(origin.x + static_cast<int>(fu * kPanel), origin.y + kPanel - static_cast<int>(fv * kPanel));
-    };
-    cv::rectangle(img, cv::Rect(origin, cv::Size(kPanel, kPanel)), cv::Scalar(0, 0, 0), 1);
+    const Panel panel{axes[p].first, axes[p].second, cv::Point(kMargin + p * (kPanel + kMargin), kMargin)};
+    panel.frame(img);
     // The box the starts were drawn from.
     const sim::Vec3 lo(target.x() - box_xy_m, target.y() - box_xy_m, z_min_m), hi(target.x() + box_xy_m, target.y() + box_xy_m, z_max_m);
-    cv::rectangle(img, to_px(lo), to_px(hi), cv::Scalar(150, 150, 150), 1, cv::LINE_AA);
+    cv::rectangle(img, panel.px(lo), panel.px(hi), cv::Scalar(150, 150, 150), 1, cv::LINE_AA);
     for (const TrialStart& t : trials) {
       const cv::Scalar colour = t.steady ? cv::Scalar(40, 160, 40) : cv::Scalar(30, 30, 210);
-      if (p == 0) cv::line(img, to_px(t.p), to_px(t.p + 0.1 * t.v), colour, 1, cv::LINE_AA);
-      cv::circle(img, to_px(t.p), 4, colour, cv::FILLED, cv::LINE_AA);
+      if (p == 0) cv::line(img, panel.px(t.p), panel.px(t.p + 0.1 * t.v), colour, 1, cv::LINE_AA);
+      cv::circle(img, panel.px(t.p), 4, colour, cv::FILLED, cv::LINE_AA);
     }
-    cv::drawMarker(img, to_px(target), cv::Scalar(0, 0, 0), cv::MARKER_CROSS, 14, 2);
-    cv::putText(img, titles[p], {origin.x, origin.y - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-    for (int k = 0; k <= 4; ++k) {
-      const double fu = u.lo + (u.hi - u.lo) * k / 4, fv = v.lo + (v.hi - v.lo) * k / 4;
-      cv::putText(img, fmt::format("{:.2f}", fu), {origin.x + k * kPanel / 4 - 14, origin.y + kPanel + 16},
-                  cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(60, 60, 60), 1, cv::LINE_AA);
-      cv::putText(img, fmt::format("{:.2f}", fv), {origin.x - 42, origin.y + kPanel - k * kPanel / 4 + 4},
-                  cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(60, 60, 60), 1, cv::LINE_AA);
-    }
-    cv::putText(img, u.name, {origin.x + kPanel / 2 - 20, origin.y + kPanel + 34}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
-                cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-    cv::putText(img, v.name, {origin.x + 4, origin.y + 14}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    cv::drawMarker(img, panel.px(target), cv::Scalar(0, 0, 0), cv::MARKER_CROSS, 14, 2);
+    panel.labels(img, titles[p]);
   }
   cv::putText(img, fmt::format("{} of {} trials steady (green), {} not (red); grey: the box the starts were drawn from", steady,
                                trials.size(), trials.size() - static_cast<std::size_t>(steady)),
