@@ -472,10 +472,18 @@ std::chrono::steady_clock::time_point Host::start(std::chrono::milliseconds wait
     }
   };
 
-  // 1. Every peer matched, and a HELLO each way: each says whether it has the other's,
-  // and goes to every peer every 20 ms until this host has all and all have this one's
-  // (a HELLO written before the peer's reader knows this writer may be lost; and a peer
-  // that has this host's may still need to hear that this host has its own).
+  // 1. Every peer matched, and a HELLO each way: each says whether it has the other's.
+  // A peer gets one when that changes, and again every 100 ms until this host has all and
+  // all have this one's (a HELLO written before the peer's reader knows this writer may be
+  // lost; and a peer that has this host's may still need to hear that this host has its
+  // own). Never one per wake-up: two hosts answering each other's HELLOs at once would
+  // trade them as fast as the transport goes, and a secured reader still exchanging keys
+  // acknowledges none, so the reliable writer fills and blocks.
+  struct Greeting {
+    int said = -1;  // what the last HELLO said (has theirs: 1, not yet: 0), -1 before any
+    std::chrono::steady_clock::time_point at{};
+  };
+  std::vector<Greeting> greeted(n);
   for (;;) {
     std::vector<std::size_t> to_greet;
     {
@@ -516,12 +524,15 @@ std::chrono::steady_clock::time_point Host::start(std::chrono::milliseconds wait
     }
     for (std::size_t p : to_greet) {
       if (!matched(p)) continue;
-      bool has_theirs;
+      int has_theirs;
       {
         const std::lock_guard lock(m.mutex);
-        has_theirs = m.peers[p].hello;
+        has_theirs = m.peers[p].hello ? 1 : 0;
       }
-      m.write_host(p, Kind::hello, has_theirs ? 1 : 0, 0, fp_bytes);
+      const auto now = std::chrono::steady_clock::now();
+      if (has_theirs == greeted[p].said && now - greeted[p].at < std::chrono::milliseconds(100)) continue;
+      m.write_host(p, Kind::hello, has_theirs, 0, fp_bytes);
+      greeted[p] = {has_theirs, now};
     }
     std::unique_lock lock(m.mutex);
     m.cv.wait_for(lock, std::chrono::milliseconds(20));
