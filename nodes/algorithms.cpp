@@ -81,7 +81,7 @@ std::optional<MirrorSetpoint> mirror_setpoint(const sim::ArmGeometry& geo, const
   const auto img = joint_image<Jet>(geo, Jet::constant(t.x()), Jet::constant(t.y()),
                                     Jet::constant(t.z() - p.ball_radius_m));
   if (!img) return std::nullopt;
-  return MirrorSetpoint{p.gamma * t.z(), img->radial.v, img->phi.v};
+  return MirrorSetpoint{p.gamma * -p.down.dot(t), img->radial.v, img->phi.v};
 }
 
 std::optional<Reference> mirror_law(const sim::ArmGeometry& geo, const MirrorParams& p, const BallEstimate& ball) {
@@ -92,15 +92,19 @@ std::optional<Reference> mirror_law(const sim::ArmGeometry& geo, const MirrorPar
 
 std::optional<Reference> mirror_law(const sim::ArmGeometry& geo, const MirrorParams& p, const MirrorSetpoint& set,
                                     const BallEstimate& ball) {
-  // The flight field F: ḃ = v, v̇ = ã (the controller's gravity: -γ along the base axis).
-  const Vec3 a(0, 0, -p.gamma);
+  // The flight field F: ḃ = v, v̇ = ã (the controller's gravity: γ along its belief of
+  // down, the base axis -z until calibrated).
+  const Vec3 a = p.gamma * p.down;
   const Jet bx{ball.p[0], ball.v[0], a.x(), 0}, by{ball.p[1], ball.v[1], a.y(), 0};
   const Jet bz{ball.p[2], ball.v[2], a.z(), 0};
-  const Jet vz = bz.rate();
   // The paddle meets the ball one radius below its centre.
   const auto img = joint_image<Jet>(geo, bx, by, bz - Jet::constant(p.ball_radius_m));
   if (!img) return std::nullopt;
-  const Jet eta = p.gamma * bz + 0.5 * (vz * vz);          // (20): vertical energy
+  // (20): the energy of the ball's motion along gravity (its height and speed up the
+  // plumb line; b_z and ḃ_z when gravity is along the base axis).
+  const Jet up = -p.down.x() * bx - p.down.y() * by - p.down.z() * bz;
+  const Jet vup = up.rate();
+  const Jet eta = p.gamma * up + 0.5 * (vup * vup);
   // (20) defines ρ_b = sin(θ_b) s_b, which is the ball's (negated) radial distance when
   // dg = 0; with the paddle offset dg it also changes with the ball's height, and that
   // tilts the paddle during every fall. We use the radial distance itself, -x'.

@@ -51,6 +51,7 @@ struct MirrorParams {
   sim::Vec3 target_apex_m;
   double ball_radius_m;
   double gamma;
+  sim::Vec3 down{0, 0, -1};  // the direction of gravity as the juggler believes it (calibrated)
 };
 
 /// The set point of (21) for a target apex: η̄, ρ̄ and φ̄.

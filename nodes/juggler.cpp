@@ -230,8 +230,7 @@ Process triangulator(In<ImageCentroid> left0, In<ImageCentroid> left1, In<ImageC
 ///   out estimate   : BallEstimate, carried forward to the time it is sent
 ///   out log        : BallEstimate, the same, towards the user interface
 Process observer(In<BallMeasurement> measurement, Out<BallEstimate> estimate, Out<BallEstimate> log,
-                 BallObserver::Params params, bool predict, double gamma) {
-  const Vec3 g(0, 0, -gamma);
+                 BallObserver::Params params, bool predict, Vec3 g) {
   BallObserver obs(params, g);
   for (;;) {
     const BallMeasurement m = co_await measurement.read();
@@ -251,8 +250,7 @@ Process observer(In<BallMeasurement> measurement, Out<BallEstimate> estimate, Ou
 /// Steps the 60 Hz estimates up to 1 kHz with the flight model (§4.2).
 ///   in  estimate: BallEstimate
 ///   out state   : BallEstimate, every millisecond once an estimate has come
-Process interpolator(In<BallEstimate> estimate, Out<BallEstimate> state, double gamma) {
-  const Vec3 g(0, 0, -gamma);
+Process interpolator(In<BallEstimate> estimate, Out<BallEstimate> state, Vec3 g) {
   std::optional<BallEstimate> latest;
   csp::Time next = co_await csp::now();
   for (;;) {
@@ -500,7 +498,7 @@ void register_juggler(topology::Registry& r) {
            p.beta = c.number("beta", p.beta);
            p.reacquire_m = c.number("reacquire_m", p.reacquire_m);
            return observer(c.in<BallMeasurement>("measurement"), c.out<BallEstimate>("estimate"), c.out<BallEstimate>("log"), p,
-                           c.flag("predictor", true), run_of(c)->scenario.plant.gravity.magnitude_m_s2);
+                           c.flag("predictor", true), believed_gravity(run_of(c)->scenario));
          },
          {ParamDecl::number("alpha", 0, 1), ParamDecl::number("beta", 0, 2), ParamDecl::number("reacquire_m", 0.001, 1),
           ParamDecl::flag("predictor")}});
@@ -508,7 +506,7 @@ void register_juggler(topology::Registry& r) {
          {{"estimate", true, est}, {"state", false, est}},
          [=](Context& c) {
            return interpolator(c.in<BallEstimate>("estimate"), c.out<BallEstimate>("state"),
-                               run_of(c)->scenario.plant.gravity.magnitude_m_s2);
+                               believed_gravity(run_of(c)->scenario));
          }});
   r.add({"mirror", "the mirror law (19)-(21) with exact derivatives",
          {{"state", true, est}, {"reference_fb", false, ref}, {"reference_ff", false, ref}},
@@ -517,7 +515,8 @@ void register_juggler(topology::Registry& r) {
            const double alpha = pp.ball.restitution;
            MirrorParams m{c.number("kappa0", (1 - alpha) / (1 + alpha)), c.number("kappa1", -0.04),
                           c.number("kappa00", -0.18), c.number("kappa01", -0.17), c.number("kappa10", 0.09),
-                          c.number("kappa11", 0.085), pp.target_apex_m, pp.ball.radius_m, pp.gravity.magnitude_m_s2};
+                          c.number("kappa11", 0.085), pp.target_apex_m, pp.ball.radius_m, pp.gravity.magnitude_m_s2,
+                          run_of(c)->scenario.believed.gravity_direction};
            return mirror(c.in<BallEstimate>("state"), c.out<Reference>("reference_fb"), c.out<Reference>("reference_ff"), m,
                          run_of(c)->scenario.believed.arm);
          },
@@ -526,10 +525,9 @@ void register_juggler(topology::Registry& r) {
   r.add({"model_based", "the model-based part of (22), M q̈_d + C q̇ + G, at 400 Hz",
          {{"reference", true, ref}, {"arm", true, arm}, {"feedforward", false, ffw}},
          [=](Context& c) {
-           const sim::PlantParams& pp = run_of(c)->scenario.plant;
            return model_based(c.in<Reference>("reference"), c.in<ArmSample>("arm"), c.out<Feedforward>("feedforward"),
                               c.number("rate_hz", 400),
-                              sim::ArmDynamics(run_of(c)->scenario.model_arm, sim::Vec3(0, 0, -pp.gravity.magnitude_m_s2)),
+                              sim::ArmDynamics(run_of(c)->scenario.model_arm, believed_gravity(run_of(c)->scenario)),
                               run_of(c)->scenario.home_q);
          },
          {ParamDecl::number("rate_hz", 1, 10000)}});
@@ -539,7 +537,7 @@ void register_juggler(topology::Registry& r) {
           {"arm", false, arm}, {"log", false, clog}},
          [=](Context& c) {
            const Scenario& sc = run_of(c)->scenario;
-           const sim::ArmDynamics model(sc.model_arm, sim::Vec3(0, 0, -sc.plant.gravity.magnitude_m_s2));
+           const sim::ArmDynamics model(sc.model_arm, believed_gravity(sc));
            const FeedbackGains g = feedback_gains(model, sc.home_q, c.number("omega_rad_s", 40), c.number("zeta", 1.0));
            return feedback(c.in<Reference>("reference"), c.in<Feedforward>("feedforward"),
                            {c.in<JointSample>("joint0"), c.in<JointSample>("joint1"), c.in<JointSample>("joint2")},

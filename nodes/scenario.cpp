@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include <chrono>
+#include <cmath>
 #include <random>
 
 #include "sim/kinematics.hpp"
@@ -100,7 +101,9 @@ Scenario scenario_from(const topology::Topology& t, std::uint64_t seed) {
   // Positions within 10 m of the base, speeds under 100 m/s: the arm reaches about 1 m.
   p.target_apex_m = vec3(sc, "target_apex_m", p.target_apex_m, all(-10), all(10), t);
   p.paddle.normal_noise_rad = number(sc, "paddle_noise_rad", p.paddle.normal_noise_rad, 0, 0.2, t);
-  p.gravity.tilt_rad = number(sc, "gravity_tilt_rad", p.gravity.tilt_rad, 0, 0.2, t);
+  p.gravity.tilt_rad = number(sc, "gravity_tilt_rad", kGravityTilt_rad, 0, 0.2, t);
+  std::mt19937_64 tilt_rng(seed ^ 0x67726176697479ull);  // its own stream
+  p.gravity.tilt_azimuth_rad = std::uniform_real_distribution<double>(0, 2 * sim::kPi)(tilt_rng);
   for (auto& c : p.cameras) c.pixel_noise = number(sc, "pixel_noise", c.pixel_noise, 0, 255, t);
   s.ball_start_m = vec3(sc, "ball_start_m", p.target_apex_m, all(-10), all(10), t);
   s.ball_velocity_m_s = vec3(sc, "ball_velocity_m_s", sim::Vec3::Zero(), all(-100), all(100), t);
@@ -167,7 +170,8 @@ void believe(Scenario& s, const sim::Calibration& k) {
 
 bool needs_calibration(const Scenario& s) {
   const sim::CalibrationErrors& e = s.errors;
-  return e.camera_position_m > 0 || e.camera_angle_rad > 0 || e.camera_focal > 0 || e.arm_offset_m > 0;
+  return e.camera_position_m > 0 || e.camera_angle_rad > 0 || e.camera_focal > 0 || e.arm_offset_m > 0 ||
+         s.plant.gravity.tilt_rad > 0;
 }
 
 CalibrationRun calibrate(Scenario& s, int poses, std::uint64_t seed, sim::Cost cost) {
@@ -179,6 +183,25 @@ CalibrationRun calibrate(Scenario& s, int poses, std::uint64_t seed, sim::Cost c
   r.before = sim::accuracy(truth, s.believed, s.plant.target_apex_m, obs);
   r.fit = sim::fit(s.believed, obs, cost);
   r.after = sim::accuracy(truth, r.fit.k, s.plant.target_apex_m, obs);
+  const sim::Vec3 down = sim::gravity_vector(s.plant.gravity).normalized();
+  auto angle = [&](const sim::Vec3& v) { return std::atan2(v.cross(down).norm(), v.dot(down)); };
+  r.gravity_before_rad = angle(s.believed.gravity_direction);
+  if (r.fit.converged) {
+    // The plumb bob, 30 cm of line, hung at the target apex (which both cameras see) and
+    // 10 cm about it on a 3 × 3 grid, 4 fields each.
+    std::vector<sim::Vec3> knots;
+    for (int i = -1; i <= 1; ++i) {
+      for (int j = -1; j <= 1; ++j) knots.push_back(s.plant.target_apex_m + sim::Vec3(0.1 * i, 0.1 * j, 0));
+    }
+    const auto g = sim::plumb_bob(s.plant.cameras, r.fit.k.cameras, down, knots, 0.3, 4, seed);
+    if (g) {
+      r.fit.k.gravity_direction = *g;
+      r.gravity_after_rad = angle(*g);
+    } else {
+      r.fit.converged = false;
+      r.fit.why = "the plumb bob hung about the target apex is not seen by both cameras";
+    }
+  }
   if (r.fit.converged) {
     believe(s, r.fit.k);
     s.calibrated = true;

@@ -37,6 +37,18 @@ struct Scenario {
   std::vector<Perturbation> perturbations;
 };
 
+/// Gravity's tilt from the base axis in the world as built, by default (its azimuth is
+/// drawn from the seed). The paper finds the tilt ("spurious acceleration of the ball in
+/// both the x and y directions", §3.2) but gives no size: 0.01 rad drifts the ball about
+/// a centimetre sideways in one flight, which Figure 2 would show.
+constexpr double kGravityTilt_rad = 0.01;
+
+/// Gravity as the juggler believes it: its magnitude along the believed direction (the
+/// base axis until calibrated).
+inline sim::Vec3 believed_gravity(const Scenario& s) {
+  return s.plant.gravity.magnitude_m_s2 * s.believed.gravity_direction;
+}
+
 /// The arm as a controller believes it: each mass, inertia and friction coefficient of
 /// `arm` off by a factor 1 + error·u, u uniform in [-1, 1], drawn from `seed`.
 sim::ArmParams believed_arm(const sim::ArmParams& arm, double error, std::uint64_t seed);
@@ -51,10 +63,14 @@ void believe(Scenario& s, const sim::Calibration& k);
 bool needs_calibration(const Scenario& s);
 
 /// Appendix A's calibration of `s`'s world from the drawings (sim/calibration.hpp):
-/// `poses` poses, the image-space cost; the result is believed if it converged.
+/// `poses` poses, the image-space cost; then the plumb bob, hung from the target apex,
+/// seen through the fitted cameras gives gravity's direction. The result is believed if
+/// the fit converged (and the plumb bob was seen: else `fit.converged` is false and
+/// `fit.why` says so).
 struct CalibrationRun {
   sim::Fit fit;
   sim::Accuracy before, after;
+  double gravity_before_rad = 0, gravity_after_rad = 0;  // angle between believed and true gravity
   std::size_t poses_seen = 0;
   double seconds = 0;
 };

@@ -165,6 +165,41 @@ std::vector<Observation> observe(const Calibration& truth, const Calibration& gu
   return out;
 }
 
+std::optional<Vec3> plumb_bob(const std::vector<CameraParams>& truth, const std::vector<CameraParams>& k,
+                              const Vec3& gravity, const std::vector<Vec3>& knots, double length_m, int fields,
+                              std::uint64_t seed, double threshold) {
+  const Camera tl(truth[0]), tr(truth[1]), kl(k[0]), kr(k[1]);
+  Vec3 sum = Vec3::Zero();
+  for (std::size_t h = 0; h < knots.size(); ++h) {
+    const Vec3 beads[2] = {knots[h], knots[h] + length_m * gravity.normalized()};
+    Vec3 mean[2] = {Vec3::Zero(), Vec3::Zero()};
+    for (int b = 0; b < 2; ++b) {
+      for (int f = 0; f < fields; ++f) {
+        Pixel px[2];
+        for (int cam = 0; cam < 2; ++cam) {
+          const Camera& c = cam == 0 ? tl : tr;
+          const auto at = c.project(beads[b]);
+          if (!at || !c.in_field(*at, 30)) return std::nullopt;
+          // A window about the bead, as a pixel processor reads it.
+          const cv::Rect w(static_cast<int>(at->x()) - 24, static_cast<int>(at->y()) - 24, 48, 48);
+          const std::uint64_t noise =
+              (seed ^ 0x706c756d62ull) * 7919 + static_cast<std::uint64_t>(((h * fields + f) * 2 + b) * 2 + cam);
+          const cv::Mat img = c.render_window(beads[b], kPlumbBeadRadius, noise, w);
+          const auto centroid = windowed_centroid(img, w.tl(), threshold);
+          if (!centroid || centroid->area_px < 4) return std::nullopt;
+          px[cam] = centroid->px;
+        }
+        const auto x = triangulate(kr, px[1], kl, px[0]);
+        if (!x) return std::nullopt;
+        mean[b] += *x / fields;
+      }
+    }
+    sum += (mean[1] - mean[0]).normalized();
+  }
+  if (knots.empty()) return std::nullopt;
+  return sum.normalized();
+}
+
 Fit fit(const Calibration& guess, const std::vector<Observation>& obs, Cost cost, int max_iterations) {
   Fit result;
   result.k = guess;

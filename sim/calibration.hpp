@@ -11,6 +11,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -20,10 +21,12 @@
 
 namespace sim {
 
-/// What calibration estimates: both cameras (pose and focal lengths) and the arm's offsets.
+/// What calibration estimates: both cameras (pose and focal lengths), the arm's offsets,
+/// and the direction of gravity in the base frame (the drawings: along -z, the base axis).
 struct Calibration {
   std::vector<CameraParams> cameras;  // left, right
   ArmGeometry arm;
+  Vec3 gravity_direction{0, 0, -1};   // a unit vector
 };
 
 /// How far the world as built is from its drawings (each a bound of a uniform error).
@@ -62,6 +65,23 @@ struct Observation {
 /// encoders read (`encoder_counts_per_rev`, 0: the true angles).
 std::vector<Observation> observe(const Calibration& truth, const Calibration& guess, const Joints& home, int poses,
                                  std::uint64_t seed, double encoder_counts_per_rev = 0, double threshold = 128);
+
+/// The plumb bob's beads: a ping-pong ball at each end of the line, m.
+constexpr double kPlumbBeadRadius = 0.02;
+
+/// The paper's plumb bob (§3.2: "trivial workspace cues (a plumb bob) to allow the
+/// direction of the gravitational force to be calibrated"): a line hung from each of
+/// `knots` in turn, a bead (kPlumbBeadRadius) at the knot and one `length_m` below it
+/// along the true `gravity`. Both true cameras render each bead over `fields` fields
+/// (their noise differs), the centroids are found as the pixel processors find the ball,
+/// and the believed cameras `k` triangulate them (13). The direction from knot to bob of
+/// the beads' mean positions, averaged over the knots (a field's rows are 4.4 mm apart
+/// at the target: one bead's centroid is off by up to 0.15 of a row, 2 mrad over 30 cm of
+/// line; hanging the bob in several places averages that down). Empty if a camera does
+/// not see a bead.
+std::optional<Vec3> plumb_bob(const std::vector<CameraParams>& truth, const std::vector<CameraParams>& k,
+                              const Vec3& gravity, const std::vector<Vec3>& knots, double length_m, int fields,
+                              std::uint64_t seed, double threshold = 128);
 
 enum class Cost { image, workspace };
 

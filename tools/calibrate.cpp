@@ -28,7 +28,8 @@ std::string file_text(const sim::Calibration& k, const std::string& header) {
     s += fmt::format("[[camera]]\nname = \"{}\"\nposition_m = {}\nlook_at_m = {}\nup = {}\nfx_px = {:.17g}\nfy_px = {:.17g}\n\n",
                      c.name, vec(c.position_m), vec(c.look_at_m), vec(c.up), c.fx_px, c.fy_px);
   }
-  s += fmt::format("[arm]\nd2_m = {:.17g}\ndg_m = {:.17g}\n", k.arm.d2_m, k.arm.dg_m);
+  s += fmt::format("[arm]\nd2_m = {:.17g}\ndg_m = {:.17g}\n\n", k.arm.d2_m, k.arm.dg_m);
+  s += fmt::format("[gravity]\ndirection = {}\n", vec(k.gravity_direction));
   return s;
 }
 
@@ -85,7 +86,7 @@ sim::Calibration read_calibration(const std::string& path) {
   } catch (const toml::parse_error& e) {
     throw UsageError(fmt::format("{}:{}:{}: {}", path, e.source().begin.line, e.source().begin.column, e.description()));
   }
-  check_keys(path, root, {"camera", "arm"}, "a calibration file");
+  check_keys(path, root, {"camera", "arm", "gravity"}, "a calibration file");
   sim::Calibration k;
   const toml::array* cams = root.get_as<toml::array>("camera");
   const toml::source_region top{{1, 1}, {1, 1}, nullptr};
@@ -117,6 +118,16 @@ sim::Calibration read_calibration(const std::string& path) {
   check_keys(path, *arm, {"d2_m", "dg_m"}, "[arm]");
   k.arm = {number(path, *arm, "d2_m", arm->source()), number(path, *arm, "dg_m", arm->source())};
   if (k.arm.d2_m < 0 || k.arm.dg_m < 0 || k.arm.d2_m > 1 || k.arm.dg_m > 1) bad(path, arm->source(), "d2_m and dg_m must be 0 to 1 m");
+  const toml::table* gravity = root.get_as<toml::table>("gravity");
+  if (!gravity) bad(path, top, "no [gravity] table (direction, a unit vector in the base frame)");
+  check_keys(path, *gravity, {"direction"}, "[gravity]");
+  const sim::Vec3 down = three(path, *gravity, "direction", gravity->source());
+  // Within 0.2 rad of the base axis, as the world's tilt is; a unit vector to 1e-6.
+  if (std::abs(down.norm() - 1) > 1e-6 || down.z() > -std::cos(0.2)) {
+    bad(path, gravity->get("direction")->source(),
+        "gravity's direction must be a unit vector within 0.2 rad of the base axis, down (0, 0, -1)");
+  }
+  k.gravity_direction = down;
   return k;
 }
 
@@ -134,7 +145,9 @@ void prepare_calibration(nodes::Scenario& s, const std::string& path, bool uncal
   }
   if (say) {
     fmt::print(stderr, "calibrated first (no --calibration given): {} poses, {:.2f} mm rms over the juggle's volume ({:.0f} mm "
-                       "uncalibrated), {:.2f} s\n", r.poses_seen, r.after.triangulation_rms_mm, r.before.triangulation_rms_mm, r.seconds);
+                       "uncalibrated), gravity within {:.1f} mrad ({:.1f} uncalibrated), {:.2f} s\n", r.poses_seen,
+               r.after.triangulation_rms_mm, r.before.triangulation_rms_mm, r.gravity_after_rad * 1e3, r.gravity_before_rad * 1e3,
+               r.seconds);
   }
 }
 
@@ -159,6 +172,8 @@ int calibrate(const CalibrateOptions& o) {
              "volume (uncalibrated: {:.1f} mm rms); the marker by the arm's kinematics {:.2f} mm rms, {:.2f} mm max\n",
              r.after.triangulation_rms_mm, r.after.triangulation_max_mm, r.before.triangulation_rms_mm, r.after.kinematics_rms_mm,
              r.after.kinematics_max_mm);
+  fmt::print("gravity by the plumb bob: {:.2f} mrad from the true direction (the base axis is {:.2f} mrad from it)\n",
+             r.gravity_after_rad * 1e3, r.gravity_before_rad * 1e3);
   if (!o.trace_path.empty()) {
     const nodes::CalibrationRun q = nodes::calibrate(other, o.poses, o.seed, cost == sim::Cost::image ? sim::Cost::workspace : sim::Cost::image);
     const std::vector<double>& image = cost == sim::Cost::image ? r.fit.cost : q.fit.cost;

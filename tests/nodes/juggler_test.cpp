@@ -2,6 +2,7 @@
 
 #include <doctest/doctest.h>
 
+#include <cmath>
 #include <map>
 
 #include "csp/threads.hpp"
@@ -53,6 +54,24 @@ TEST_CASE("a short closed-loop run keeps juggling near its target apex") {
   }
   CHECK(worst < 0.05);
   CHECK(j.run->records.loggers.at("logger").estimates > 1000);  // the vision pipeline delivered ~60 estimates a second
+}
+
+TEST_CASE("gravity, tilted from the base axis, is found by the plumb bob and believed by the juggler") {
+  for (std::uint64_t seed : {1, 2, 3}) {
+    CAPTURE(seed);
+    Juggle j(seed);  // calibrated
+    const nodes::Scenario& s = j.run->scenario;
+    const sim::Vec3 truth = sim::gravity_vector(s.plant.gravity).normalized();
+    const auto angle = [](const sim::Vec3& a, const sim::Vec3& b) { return std::atan2(a.cross(b).norm(), a.dot(b)); };
+    CHECK(angle(truth, sim::Vec3(0, 0, -1)) == doctest::Approx(nodes::kGravityTilt_rad));  // the default world is tilted
+    CHECK(angle(s.believed.gravity_direction, truth) < 2e-3);                             // found to a few mrad
+    CHECK(angle(nodes::believed_gravity(s), truth) < 2e-3);
+    CHECK(nodes::believed_gravity(s).norm() == doctest::Approx(s.plant.gravity.magnitude_m_s2));
+  }
+  // The tilt's azimuth is the seed's: two seeds, two directions.
+  const auto a = nodes::scenario_from(Juggle(1).topo, 1).plant.gravity.tilt_azimuth_rad;
+  const auto b = nodes::scenario_from(Juggle(1).topo, 2).plant.gravity.tilt_azimuth_rad;
+  CHECK(a != b);
 }
 
 TEST_CASE("hits count impacts that send the ball to its target, not a ball bouncing on a paddle at rest") {

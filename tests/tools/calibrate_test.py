@@ -86,7 +86,12 @@ def case_bad_input():
     text = open(good).read()
     cases = [
         (text.replace("fx_px", "focal_px", 1), ":9:1: unknown key 'focal_px' in [[camera]]; known: name, position_m, look_at_m, up, fx_px, fy_px"),
-        (text.replace("[arm]", "[armm]"), ":20:2: unknown key 'armm' in a calibration file; known: camera, arm"),
+        (text.replace("[arm]", "[armm]"), ":20:2: unknown key 'armm' in a calibration file; known: camera, arm, gravity"),
+        (text[:text.index("[gravity]")], ":1:1: no [gravity] table (direction, a unit vector in the base frame)"),
+        (re.sub(r"direction = \[[^]]*\]", "direction = [0, 0, -2]", text),
+         ":25:13: gravity's direction must be a unit vector within 0.2 rad of the base axis, down (0, 0, -1)"),
+        (re.sub(r"direction = \[[^]]*\]", "direction = [0, 0.6, -0.8]", text),
+         ":25:13: gravity's direction must be a unit vector within 0.2 rad of the base axis, down (0, 0, -1)"),
         (re.sub(r"d2_m = [0-9.e-]+", "d2_m = \"wide\"", text), ":21:8: 'd2_m' must be a finite number"),
         (text.replace('name = "right"', 'name = "left"'), ":12:1: camera 2 must be name = \"right\""),
         ("[[camera]\n", ":1:10: "),
