@@ -80,6 +80,7 @@ Process plant_process(std::vector<Out<FieldScene>> fields, std::vector<Out<Joint
       const double commanded = sc.plant.target_apex_m.z() - contact_z;
       if (commanded > 0 && std::abs(ball.p.z() - sc.plant.target_apex_m.z()) <= sc.hit_tolerance * commanded) {
         ++rec.hits;
+        rec.apexes.back().hit = true;
         rec.longest_run_hits = std::max(rec.longest_run_hits, ++rec.run_hits);
       } else {
         rec.run_hits = 0;
@@ -103,7 +104,7 @@ Process plant_process(std::vector<Out<FieldScene>> fields, std::vector<Out<Joint
       // Both cameras expose together (synchronised); the field reaches a memory board
       // once it has been read out, one field time later (Figure 5).
       for (std::uint32_t cam = 0; cam < 2; ++cam) {
-        FieldScene f{cam, next_field, now_s(exposure), to_array(ball.p), ball.p.z() > sc.plant.floor_z_m};
+        FieldScene f{cam, next_field, now_s(exposure), to_array(ball.p), to_array(ball.v), ball.p.z() > sc.plant.floor_z_m};
         pending.push_back({exposure + csp::from_seconds(field_period_s), f});
       }
       ++next_field;
@@ -137,6 +138,13 @@ Process plant_process(std::vector<Out<FieldScene>> fields, std::vector<Out<Joint
 // 2880 pixels, under the paper's 3000; tall, because a field's lines are coarse and the
 // ball's image reverses its vertical motion (±13 pixels per field) at every impact.
 constexpr int kWindowW = 48, kWindowH = 60;
+// A board's T800 reads each pixel of its window from the memory board, thresholds it and
+// adds it to three moment sums: 56 instructions a pixel, so that a window of the paper's
+// 3000 pixels takes one field time (16.8 ms at 10 MIPS). That is what §4.1's limit and
+// Figure 5 say: a board's result must reach its neighbour before the next field is in,
+// and the delay from exposure to measurement is 1/30 s (a field's read-out, then its
+// window). Measured: 33 ms, the summary's timing.vision_delay_p50_ms.
+constexpr double kOpsPerPixel = 56;
 
 /// One CYCLOPS memory board and its T800: finds the ball in every other field (§4.1).
 ///   in  field   : FieldScene, the fields this board's memory receives
@@ -172,16 +180,19 @@ Process pixel_processor(In<FieldScene> field, In<ImageCentroid> hint_in, Out<Ima
       const cv::Rect clipped = window & cv::Rect(0, 0, cam.params().width_px, cam.params().height_px);
       out.pixels = static_cast<std::uint32_t>(clipped.area());
       if (clipped.area() > 0) {
-        cam.render_window(to_vec(scene->ball), radius, noise_seed(scene->field), clipped, window_pixels);
+        cam.render_window(to_vec(scene->ball), radius, noise_seed(scene->field), clipped, window_pixels, to_vec(scene->ball_v));
         c = sim::windowed_centroid(window_pixels, clipped.tl(), threshold);
       }
-      co_await csp::compute(csp::ops(12.0 * out.pixels));  // threshold and three moment sums per pixel
+      co_await csp::compute(csp::ops(kOpsPerPixel * out.pixels));
     } else {
-      // Lost: search the whole field, every fourth pixel of every other line.
-      const cv::Mat f = cam.render_field(to_vec(scene->ball), radius, noise_seed(scene->field));
+      // Lost: search the whole field on a grid of every eighth pixel of every fourth line
+      // (the ball's image is about 9 pixels wide and 4.5 lines tall, so one sample at
+      // least falls on it): 4096 pixels, 23 ms, done before this board's next field, 33 ms
+      // later. Where the grid finds the ball, its centroid is taken over the field.
+      const cv::Mat f = cam.render_field(to_vec(scene->ball), radius, noise_seed(scene->field), to_vec(scene->ball_v));
       c = sim::windowed_centroid(f, {0, 0}, threshold);
-      out.pixels = static_cast<std::uint32_t>(f.total() / 8);
-      co_await csp::compute(csp::ops(12.0 * out.pixels));
+      out.pixels = static_cast<std::uint32_t>(f.total() / 32);
+      co_await csp::compute(csp::ops(kOpsPerPixel * out.pixels));
     }
     if (c && c->area_px >= 4) {
       out.found = true;
@@ -230,10 +241,12 @@ Process triangulator(In<ImageCentroid> left0, In<ImageCentroid> left1, In<ImageC
 ///   out estimate   : BallEstimate, carried forward to the time it is sent
 ///   out log        : BallEstimate, the same, towards the user interface
 Process observer(In<BallMeasurement> measurement, Out<BallEstimate> estimate, Out<BallEstimate> log,
-                 BallObserver::Params params, bool predict, Vec3 g) {
+                 BallObserver::Params params, bool predict, Vec3 g, ObserverRecord& rec) {
   BallObserver obs(params, g);
   for (;;) {
     const BallMeasurement m = co_await measurement.read();
+    const double received = now_s(co_await csp::now());
+    if (rec.vision_delay_ms.size() < 10'000'000) rec.vision_delay_ms.push_back(static_cast<float>((received - m.exposure_s) * 1e3));
     const auto e = obs.update(m);
     co_await csp::compute(csp::flops(60));
     if (!e) continue;
@@ -480,7 +493,9 @@ void register_juggler(topology::Registry& r) {
            sim::Camera(run_of(c)->scenario.plant.cameras.at(static_cast<std::size_t>(c.integer("camera", 0)))).prepare();
            return pixel_processor(c.in<FieldScene>("field"), c.in<ImageCentroid>("hint_in"), c.out<ImageCentroid>("hint_out"),
                                   c.out<ImageCentroid>("centroid"), static_cast<std::uint32_t>(c.integer("camera", 0)),
-                                  c.number("threshold", 128), run_of(c));
+                                  c.number("threshold", sim::Camera(run_of(c)->scenario.plant.cameras.at(
+                                                             static_cast<std::size_t>(c.integer("camera", 0)))).threshold()),
+                                  run_of(c));
          },
          {ParamDecl::integer("camera", 0, 1), ParamDecl::number("threshold", 1, 254)}});
   r.add({"triangulator", "stereo triangulation (13) of each field's pair of centroids",
@@ -498,7 +513,8 @@ void register_juggler(topology::Registry& r) {
            p.beta = c.number("beta", p.beta);
            p.reacquire_m = c.number("reacquire_m", p.reacquire_m);
            return observer(c.in<BallMeasurement>("measurement"), c.out<BallEstimate>("estimate"), c.out<BallEstimate>("log"), p,
-                           c.flag("predictor", true), believed_gravity(run_of(c)->scenario));
+                           c.flag("predictor", true), believed_gravity(run_of(c)->scenario),
+                           run_of(c)->records.observers[c.spec().name]);
          },
          {ParamDecl::number("alpha", 0, 1), ParamDecl::number("beta", 0, 2), ParamDecl::number("reacquire_m", 0.001, 1),
           ParamDecl::flag("predictor")}});

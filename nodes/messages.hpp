@@ -19,6 +19,7 @@ struct FieldScene {
   std::uint64_t field = 0;
   double exposure_s = 0;
   Vec3a ball{};
+  Vec3a ball_v{};  // its velocity, for the shutter's blur
   bool ball_visible = true;
 };
 
@@ -84,7 +85,7 @@ struct ControlLog {
 };
 
 template <class Ar>
-void serialize(Ar& ar, FieldScene& m) { ar(m.camera, m.field, m.exposure_s, m.ball, m.ball_visible); }
+void serialize(Ar& ar, FieldScene& m) { ar(m.camera, m.field, m.exposure_s, m.ball, m.ball_v, m.ball_visible); }
 template <class Ar>
 void serialize(Ar& ar, ImageCentroid& m) { ar(m.camera, m.field, m.exposure_s, m.u, m.v, m.du, m.dv, m.found, m.pixels); }
 template <class Ar>

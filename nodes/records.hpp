@@ -27,6 +27,7 @@ struct Apex {
   sim::Vec3 p;
   std::uint64_t impact;  // index of the impact it follows
   bool in_run_after_20;  // counted in the steady-state statistics
+  bool hit = false;      // the impact sent the ball to within hit_tolerance of the commanded rise
 };
 
 /// The plant's part of one row of the CSV log: the ground truth at a millisecond tick.
@@ -68,6 +69,13 @@ struct FeedbackRecord {
   std::vector<float> loop_lateness_us;
 };
 
+/// The observer's record: each measurement's age when it reached the observer, from its
+/// field's exposure (Figure 5's delay: read-out, the board's window, the links and the
+/// triangulation), ms, at most 10 million of them.
+struct ObserverRecord {
+  std::vector<float> vision_delay_ms;
+};
+
 /// A value as the logger received it, stamped with the logger's own clock (csp::now(),
 /// rounded to its processor's TIMER tick) at receipt.
 struct Received {
@@ -97,6 +105,7 @@ struct Records {
   bool log = false;  // a log was asked for: the plant and the logger keep its streams
   std::map<std::string, PlantRecord> plants;
   std::map<std::string, FeedbackRecord> feedback;
+  std::map<std::string, ObserverRecord> observers;
   std::map<std::string, LoggerRecord> loggers;
   std::map<std::string, ActuatorRecord> actuators;
 

@@ -92,7 +92,7 @@ Scenario scenario_from(const topology::Topology& t, std::uint64_t seed) {
   const toml::table& sc = t.scenario;
   topology::check_keys(sc,
                        {"target_apex_m", "ball_start_m", "ball_velocity_m_s", "paddle_noise_rad", "gravity_tilt_rad",
-                        "pixel_noise", "reserve_after_s", "hit_tolerance", "encoder_counts_per_rev",
+                        "pixel_noise", "background_grey", "shutter_s", "reserve_after_s", "hit_tolerance", "encoder_counts_per_rev",
                         "actuator_bandwidth_hz", "model_error", "camera_position_error_m", "camera_angle_error_rad",
                         "camera_focal_error", "arm_offset_error_m", "perturbations", "home_q"},
                        t.file, "[scenario]");
@@ -104,7 +104,11 @@ Scenario scenario_from(const topology::Topology& t, std::uint64_t seed) {
   p.gravity.tilt_rad = number(sc, "gravity_tilt_rad", kGravityTilt_rad, 0, 0.2, t);
   std::mt19937_64 tilt_rng(seed ^ 0x67726176697479ull);  // its own stream
   p.gravity.tilt_azimuth_rad = std::uniform_real_distribution<double>(0, 2 * sim::kPi)(tilt_rng);
-  for (auto& c : p.cameras) c.pixel_noise = number(sc, "pixel_noise", c.pixel_noise, 0, 255, t);
+  for (auto& c : p.cameras) {
+    c.pixel_noise = number(sc, "pixel_noise", c.pixel_noise, 0, 255, t);
+    c.background_grey = number(sc, "background_grey", c.background_grey, 0, c.ball_grey - 1, t);
+    c.shutter_s = number(sc, "shutter_s", c.shutter_s, 0, 0.01, t);
+  }
   s.ball_start_m = vec3(sc, "ball_start_m", p.target_apex_m, all(-10), all(10), t);
   s.ball_velocity_m_s = vec3(sc, "ball_velocity_m_s", sim::Vec3::Zero(), all(-100), all(100), t);
   s.reserve_after_s = number(sc, "reserve_after_s", s.reserve_after_s, 0, 1e6, t);
@@ -187,19 +191,19 @@ CalibrationRun calibrate(Scenario& s, int poses, std::uint64_t seed, sim::Cost c
   auto angle = [&](const sim::Vec3& v) { return std::atan2(v.cross(down).norm(), v.dot(down)); };
   r.gravity_before_rad = angle(s.believed.gravity_direction);
   if (r.fit.converged) {
-    // The plumb bob, 30 cm of line, hung at the target apex (which both cameras see) and
-    // 10 cm about it on a 3 × 3 grid, 4 fields each.
+    // The plumb bob, 25 cm of line, its knot 5 cm under the target apex (the middle of
+    // what the cameras see) and 10 cm about it on a 3 × 3 grid, 4 fields each.
     std::vector<sim::Vec3> knots;
     for (int i = -1; i <= 1; ++i) {
-      for (int j = -1; j <= 1; ++j) knots.push_back(s.plant.target_apex_m + sim::Vec3(0.1 * i, 0.1 * j, 0));
+      for (int j = -1; j <= 1; ++j) knots.push_back(s.plant.target_apex_m + sim::Vec3(0.1 * i, 0.1 * j, -0.05));
     }
-    const auto g = sim::plumb_bob(s.plant.cameras, r.fit.k.cameras, down, knots, 0.3, 4, seed);
+    const auto g = sim::plumb_bob(s.plant.cameras, r.fit.k.cameras, down, knots, 0.25, 4, seed);
     if (g) {
       r.fit.k.gravity_direction = *g;
       r.gravity_after_rad = angle(*g);
     } else {
       r.fit.converged = false;
-      r.fit.why = "the plumb bob hung about the target apex is not seen by both cameras";
+      r.fit.why = "the plumb bob, hung under the target apex, is not seen by both cameras";
     }
   }
   if (r.fit.converged) {

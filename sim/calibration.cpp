@@ -132,7 +132,7 @@ Calibration perturbed(const Calibration& nominal, const CalibrationErrors& e, st
 }
 
 std::vector<Observation> observe(const Calibration& truth, const Calibration& guess, const Joints& home, int poses,
-                                 std::uint64_t seed, double encoder_counts_per_rev, double threshold) {
+                                 std::uint64_t seed, double encoder_counts_per_rev) {
   const Camera true_left(truth.cameras[0]), true_right(truth.cameras[1]);
   const Camera guess_left(guess.cameras[0]), guess_right(guess.cameras[1]);
   std::mt19937_64 rng(seed ^ 0x706f736573ull);
@@ -153,7 +153,7 @@ std::vector<Observation> observe(const Calibration& truth, const Calibration& gu
     for (int cam = 0; cam < 2 && seen; ++cam) {
       const Camera& c = cam == 0 ? true_left : true_right;
       const cv::Mat field = c.render_field(w, kMarkerRadius, seed * 7919 + out.size() * 2 + static_cast<std::uint64_t>(cam));
-      const auto centroid = windowed_centroid(field, {0, 0}, threshold);
+      const auto centroid = windowed_centroid(field, {0, 0}, c.threshold());
       if (!centroid || centroid->area_px < 4) {
         seen = false;
       } else {
@@ -167,36 +167,44 @@ std::vector<Observation> observe(const Calibration& truth, const Calibration& gu
 
 std::optional<Vec3> plumb_bob(const std::vector<CameraParams>& truth, const std::vector<CameraParams>& k,
                               const Vec3& gravity, const std::vector<Vec3>& knots, double length_m, int fields,
-                              std::uint64_t seed, double threshold) {
+                              std::uint64_t seed) {
   const Camera tl(truth[0]), tr(truth[1]), kl(k[0]), kr(k[1]);
   Vec3 sum = Vec3::Zero();
+  int hung = 0;
   for (std::size_t h = 0; h < knots.size(); ++h) {
     const Vec3 beads[2] = {knots[h], knots[h] + length_m * gravity.normalized()};
     Vec3 mean[2] = {Vec3::Zero(), Vec3::Zero()};
-    for (int b = 0; b < 2; ++b) {
-      for (int f = 0; f < fields; ++f) {
-        Pixel px[2];
-        for (int cam = 0; cam < 2; ++cam) {
-          const Camera& c = cam == 0 ? tl : tr;
-          const auto at = c.project(beads[b]);
-          if (!at || !c.in_field(*at, 30)) return std::nullopt;
-          // A window about the bead, as a pixel processor reads it.
-          const cv::Rect w(static_cast<int>(at->x()) - 24, static_cast<int>(at->y()) - 24, 48, 48);
-          const std::uint64_t noise =
-              (seed ^ 0x706c756d62ull) * 7919 + static_cast<std::uint64_t>(((h * fields + f) * 2 + b) * 2 + cam);
-          const cv::Mat img = c.render_window(beads[b], kPlumbBeadRadius, noise, w);
-          const auto centroid = windowed_centroid(img, w.tl(), threshold);
-          if (!centroid || centroid->area_px < 4) return std::nullopt;
-          px[cam] = centroid->px;
+    // Both beads, both cameras, every field: a knot whose bob a camera does not see
+    // (its field's edge 30 px away) is left out.
+    auto see = [&]() -> bool {
+      for (int b = 0; b < 2; ++b) {
+        for (int f = 0; f < fields; ++f) {
+          Pixel px[2];
+          for (int cam = 0; cam < 2; ++cam) {
+            const Camera& c = cam == 0 ? tl : tr;
+            const auto at = c.project(beads[b]);
+            if (!at || !c.in_field(*at, 30)) return false;
+            // A window about the bead, as a pixel processor reads it.
+            const cv::Rect w(static_cast<int>(at->x()) - 24, static_cast<int>(at->y()) - 24, 48, 48);
+            const std::uint64_t noise =
+                (seed ^ 0x706c756d62ull) * 7919 + static_cast<std::uint64_t>(((h * fields + f) * 2 + b) * 2 + cam);
+            const cv::Mat img = c.render_window(beads[b], kPlumbBeadRadius, noise, w);
+            const auto centroid = windowed_centroid(img, w.tl(), c.threshold());
+            if (!centroid || centroid->area_px < 4) return false;
+            px[cam] = centroid->px;
+          }
+          const auto x = triangulate(kr, px[1], kl, px[0]);
+          if (!x) return false;
+          mean[b] += *x / fields;
         }
-        const auto x = triangulate(kr, px[1], kl, px[0]);
-        if (!x) return std::nullopt;
-        mean[b] += *x / fields;
       }
-    }
+      return true;
+    };
+    if (!see()) continue;
     sum += (mean[1] - mean[0]).normalized();
+    ++hung;
   }
-  if (knots.empty()) return std::nullopt;
+  if (hung == 0) return std::nullopt;
   return sum.normalized();
 }
 

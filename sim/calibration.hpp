@@ -64,7 +64,7 @@ struct Observation {
 /// whose marker a camera does not see is skipped. The joint angles recorded are what the
 /// encoders read (`encoder_counts_per_rev`, 0: the true angles).
 std::vector<Observation> observe(const Calibration& truth, const Calibration& guess, const Joints& home, int poses,
-                                 std::uint64_t seed, double encoder_counts_per_rev = 0, double threshold = 128);
+                                 std::uint64_t seed, double encoder_counts_per_rev = 0);
 
 /// The plumb bob's beads: a ping-pong ball at each end of the line, m.
 constexpr double kPlumbBeadRadius = 0.02;
@@ -77,11 +77,11 @@ constexpr double kPlumbBeadRadius = 0.02;
 /// and the believed cameras `k` triangulate them (13). The direction from knot to bob of
 /// the beads' mean positions, averaged over the knots (a field's rows are 4.4 mm apart
 /// at the target: one bead's centroid is off by up to 0.15 of a row, 2 mrad over 30 cm of
-/// line; hanging the bob in several places averages that down). Empty if a camera does
-/// not see a bead.
+/// line; hanging the bob in several places averages that down). A knot where a camera
+/// does not see a bead is left out; empty if none is left.
 std::optional<Vec3> plumb_bob(const std::vector<CameraParams>& truth, const std::vector<CameraParams>& k,
                               const Vec3& gravity, const std::vector<Vec3>& knots, double length_m, int fields,
-                              std::uint64_t seed, double threshold = 128);
+                              std::uint64_t seed);
 
 enum class Cost { image, workspace };
 

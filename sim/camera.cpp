@@ -32,7 +32,7 @@ std::uint64_t mix(std::uint64_t x) {
 // the ellipse covers, exact across each of 8 sub-rows (the ellipse's chord there,
 // clipped to the pixel). Only the ellipse's bounding box is visited: a ball's image is
 // a few dozen pixels of a 2880-pixel window.
-void draw_ellipse(cv::Mat& img, double u, double v, double ax, double ay, int grey) {
+void draw_ellipse(cv::Mat& img, double u, double v, double ax, double ay, double grey, double background) {
   if (!(ax > 0 && ay > 0)) return;
   constexpr int kSub = 8;
   const int x0 = std::max(0, static_cast<int>(std::floor(u - ax + 0.5)));
@@ -56,11 +56,11 @@ void draw_ellipse(cv::Mat& img, double u, double v, double ax, double ay, int gr
     const int to = std::min(x1, static_cast<int>(std::ceil(outer_hi - 0.5)));
     std::uint8_t* row = img.ptr<std::uint8_t>(y);
     for (int x = from; x <= to; ++x) {
-      int value = grey;
+      int value = static_cast<int>(grey + 0.5);
       if (x - 0.5 < inner_lo || x + 0.5 > inner_hi) {
         double covered = 0;
         for (int k = 0; k < kSub; ++k) covered += std::max(0.0, std::min(hi[k], x + 0.5) - std::max(lo[k], x - 0.5));
-        value = static_cast<int>(grey * covered / kSub + 0.5);
+        value = static_cast<int>(background + (grey - background) * covered / kSub + 0.5);
       }
       row[x] = static_cast<std::uint8_t>(std::max<int>(row[x], value));
     }
@@ -146,13 +146,26 @@ void add_noise(std::uint8_t* __restrict row, const std::int8_t* __restrict noise
 }
 }  // namespace
 
-void Camera::draw(cv::Mat& img, const Vec3& ball, double radius, std::uint64_t seed, cv::Point offset) const {
+void Camera::draw(cv::Mat& img, const Vec3& ball, double radius, std::uint64_t seed, cv::Point offset,
+                  const Vec3& velocity) const {
   const Vec3 c = r_.transpose() * (ball - p_.position_m);
   if (c.z() > 1e-9) {
     const double u = cx_ + p_.fx_px * c.x() / c.z() - offset.x;
     const double v = cy_ + p_.fy_px * c.y() / c.z() - offset.y;
     // A sphere's image, to first order: an ellipse of semi-axes f r / z (fields: fy = fx/2).
-    draw_ellipse(img, u, v, p_.fx_px * radius / c.z(), p_.fy_px * radius / c.z(), p_.ball_grey);
+    double ax = p_.fx_px * radius / c.z(), ay = p_.fy_px * radius / c.z();
+    double grey = p_.ball_grey;
+    if (p_.shutter_s > 0 && velocity != Vec3::Zero()) {
+      // The shutter's blur: the image moves by (du, dv) while it is open.
+      const Vec3 w = r_.transpose() * velocity * p_.shutter_s;
+      const double du = p_.fx_px * (w.x() * c.z() - c.x() * w.z()) / (c.z() * c.z());
+      const double dv = p_.fy_px * (w.y() * c.z() - c.y() * w.z()) / (c.z() * c.z());
+      const double bx = ax + std::abs(du) / 2, by = ay + std::abs(dv) / 2;
+      grey = p_.background_grey + (grey - p_.background_grey) * (ax * ay) / (bx * by);
+      ax = bx;
+      ay = by;
+    }
+    draw_ellipse(img, u, v, ax, ay, grey, p_.background_grey);
   }
   const auto noise_image = noise();
   if (!noise_image) return;
@@ -171,24 +184,25 @@ void Camera::draw(cv::Mat& img, const Vec3& ball, double radius, std::uint64_t s
   }
 }
 
-cv::Mat Camera::render_field(const Vec3& ball, double radius, std::uint64_t noise_seed) const {
-  cv::Mat img(p_.height_px, p_.width_px, CV_8UC1, cv::Scalar(0));
-  draw(img, ball, radius, noise_seed, {0, 0});
+cv::Mat Camera::render_field(const Vec3& ball, double radius, std::uint64_t noise_seed, const Vec3& velocity) const {
+  cv::Mat img(p_.height_px, p_.width_px, CV_8UC1, cv::Scalar(background()));
+  draw(img, ball, radius, noise_seed, {0, 0}, velocity);
   return img;
 }
 
-cv::Mat Camera::render_window(const Vec3& ball, double radius, std::uint64_t noise_seed, cv::Rect window) const {
+cv::Mat Camera::render_window(const Vec3& ball, double radius, std::uint64_t noise_seed, cv::Rect window,
+                              const Vec3& velocity) const {
   cv::Mat img;
-  render_window(ball, radius, noise_seed, window, img);
+  render_window(ball, radius, noise_seed, window, img, velocity);
   return img;
 }
 
-void Camera::render_window(const Vec3& ball, double radius, std::uint64_t noise_seed, cv::Rect window,
-                           cv::Mat& img) const {
+void Camera::render_window(const Vec3& ball, double radius, std::uint64_t noise_seed, cv::Rect window, cv::Mat& img,
+                           const Vec3& velocity) const {
   window &= cv::Rect(0, 0, p_.width_px, p_.height_px);
   img.create(window.height, window.width, CV_8UC1);  // keeps the buffer if it has the size
-  for (int y = 0; y < img.rows; ++y) std::memset(img.ptr(y), 0, static_cast<std::size_t>(img.cols));
-  draw(img, ball, radius, noise_seed, window.tl());
+  for (int y = 0; y < img.rows; ++y) std::memset(img.ptr(y), background(), static_cast<std::size_t>(img.cols));
+  draw(img, ball, radius, noise_seed, window.tl(), velocity);
 }
 
 std::optional<Centroid> windowed_centroid(const cv::Mat& window, cv::Point origin, double threshold) {

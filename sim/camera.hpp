@@ -7,6 +7,7 @@
 // twice as tall as they are wide: fy = fx / 2.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -32,25 +33,36 @@ class Camera {
   bool in_field(const Pixel& px, double margin = 0) const;
 
   /// The whole field with the ball (centre, radius) in it: an anti-aliased white
-  /// ellipse on black, plus seeded noise that depends only on (noise_seed, pixel).
-  cv::Mat render_field(const Vec3& ball, double radius, std::uint64_t noise_seed) const;
+  /// ellipse on the background's grey, plus seeded noise that depends only on
+  /// (noise_seed, pixel). A ball moving at `velocity` is blurred by the shutter (open
+  /// for shutter_s about the exposure): to first order, its ellipse stretched along each
+  /// image axis by half the image motion over the shutter each way, and dimmed so that it
+  /// sends as much light.
+  cv::Mat render_field(const Vec3& ball, double radius, std::uint64_t noise_seed, const Vec3& velocity = Vec3::Zero()) const;
   /// The same pixels as render_field, for `window` only (cheap: what a pixel processor reads).
-  cv::Mat render_window(const Vec3& ball, double radius, std::uint64_t noise_seed, cv::Rect window) const;
+  cv::Mat render_window(const Vec3& ball, double radius, std::uint64_t noise_seed, cv::Rect window,
+                        const Vec3& velocity = Vec3::Zero()) const;
   /// The same into `img`, reusing its memory when it is large enough (a pixel board
   /// renders a window per field).
-  void render_window(const Vec3& ball, double radius, std::uint64_t noise_seed, cv::Rect window, cv::Mat& img) const;
+  void render_window(const Vec3& ball, double radius, std::uint64_t noise_seed, cv::Rect window, cv::Mat& img,
+                     const Vec3& velocity = Vec3::Zero()) const;
 
   /// Makes the sensor-noise image now rather than at the first render (which then
   /// costs tens of milliseconds): call it before a run on the wall clock starts.
   void prepare() const { (void)noise(); }
 
   const CameraParams& params() const { return p_; }
+  /// The background's grey level, as a pixel (rounded).
+  std::uint8_t background() const { return static_cast<std::uint8_t>(std::lround(p_.background_grey)); }
+  /// The threshold that follows from the scene: midway between the background and the
+  /// ball, as far from either as the picture allows.
+  double threshold() const { return (p_.background_grey + p_.ball_grey) / 2; }
   const Vec3& position() const { return p_.position_m; }
   /// Columns: the camera's x, y, z axes in the base frame (⁰R_c).
   const Mat3& rotation() const { return r_; }
 
  private:
-  void draw(cv::Mat& img, const Vec3& ball, double radius, std::uint64_t seed, cv::Point offset) const;
+  void draw(cv::Mat& img, const Vec3& ball, double radius, std::uint64_t seed, cv::Point offset, const Vec3& velocity) const;
   CameraParams p_;
   Mat3 r_;
   double cx_, cy_;

@@ -43,7 +43,8 @@ PlantParams default_params() {
                    .height_px = 256,
                    .shutter_s = 1.0 / 2000,
                    .pixel_noise = 8,
-                   .ball_grey = 230};
+                   .ball_grey = 230,
+                   .background_grey = 20};
   p.cameras.push_back(cam);
   cam.name = "right";
   cam.position_m = Vec3(1.0, -2.2, 0.6);
@@ -121,10 +122,12 @@ void PlantParams::validate() const {
     check(c.fy_px > 0, n + ".fy_px", c.fy_px, "> 0");
     check(c.width_px > 0 && c.width_px <= 4096, n + ".width_px", c.width_px, "1 to 4096");
     check(c.height_px > 0 && c.height_px <= 4096, n + ".height_px", c.height_px, "1 to 4096");
-    check(c.shutter_s > 0 && c.shutter_s < 1 / field_rate_hz, n + ".shutter_s", c.shutter_s,
-          fmt::format("0 to 1/field_rate_hz ({:.4f} s)", 1 / field_rate_hz));
+    check(c.shutter_s >= 0 && c.shutter_s < 1 / field_rate_hz, n + ".shutter_s", c.shutter_s,
+          fmt::format("0 (an instant: no blur) to 1/field_rate_hz ({:.4f} s)", 1 / field_rate_hz));
     check(c.pixel_noise >= 0, n + ".pixel_noise", c.pixel_noise, ">= 0");
     check(c.ball_grey > 0 && c.ball_grey <= 255, n + ".ball_grey", c.ball_grey, "0 to 255 (exclusive of 0)");
+    check(c.background_grey >= 0 && c.background_grey < c.ball_grey, n + ".background_grey", c.background_grey,
+          fmt::format("0 to the ball's grey ({}), exclusive", c.ball_grey));
     const Vec3 axis = c.look_at_m - c.position_m;
     if (axis.norm() < 1e-6 || axis.normalized().cross(c.up).norm() < 1e-6) {
       throw std::invalid_argument("plant parameter " + n + ".look_at_m: the camera looks straight along its up vector "

@@ -71,6 +71,7 @@ struct CameraParams {
   double shutter_s;
   double pixel_noise;        // σ of additive Gaussian noise, grey levels
   double ball_grey;          // the ball's brightness, 0-255
+  double background_grey;    // the black cloth's, 0-255 (below ball_grey)
 };
 
 struct PlantParams {

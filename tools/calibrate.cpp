@@ -172,8 +172,10 @@ int calibrate(const CalibrateOptions& o) {
              "volume (uncalibrated: {:.1f} mm rms); the marker by the arm's kinematics {:.2f} mm rms, {:.2f} mm max\n",
              r.after.triangulation_rms_mm, r.after.triangulation_max_mm, r.before.triangulation_rms_mm, r.after.kinematics_rms_mm,
              r.after.kinematics_max_mm);
-  fmt::print("gravity by the plumb bob: {:.2f} mrad from the true direction (the base axis is {:.2f} mrad from it)\n",
-             r.gravity_after_rad * 1e3, r.gravity_before_rad * 1e3);
+  if (r.fit.converged) {
+    fmt::print("gravity by the plumb bob: {:.2f} mrad from the true direction (the base axis is {:.2f} mrad from it)\n",
+               r.gravity_after_rad * 1e3, r.gravity_before_rad * 1e3);
+  }
   if (!o.trace_path.empty()) {
     const nodes::CalibrationRun q = nodes::calibrate(other, o.poses, o.seed, cost == sim::Cost::image ? sim::Cost::workspace : sim::Cost::image);
     const std::vector<double>& image = cost == sim::Cost::image ? r.fit.cost : q.fit.cost;

@@ -205,6 +205,11 @@ ordered_json to_json(const HostRecord& h) {
     for (const float x : f.loop_lateness_us) a.push_back(x);
     procs[name] = {{"type", "feedback"}, {"loop_lateness_us", std::move(a)}};
   }
+  for (const auto& [name, o] : rs.observers) {
+    ordered_json a = ordered_json::array();
+    for (const float x : o.vision_delay_ms) a.push_back(x);
+    procs[name] = {{"type", "observer"}, {"vision_delay_ms", std::move(a)}};
+  }
   for (const auto& [name, l] : rs.loggers) {
     procs[name] = {{"type", "logger"},
                    {"estimates", l.estimates},
@@ -294,6 +299,12 @@ HostRecord read_host_record(const std::string& path) {
         if (!x.is_number()) r.fail(w + ".loop_lateness_us", "expected numbers");
         late.push_back(x.get<float>());
       }
+    } else if (type == "observer") {
+      auto& delay = rs.observers[name].vision_delay_ms;
+      for (const json& x : r.array(p, w, "vision_delay_ms")) {
+        if (!x.is_number()) r.fail(w + ".vision_delay_ms", "expected numbers");
+        delay.push_back(x.get<float>());
+      }
     } else if (type == "logger") {
       nodes::LoggerRecord& l = rs.loggers[name];
       l.estimates = r.count(p, w, "estimates");
@@ -306,7 +317,7 @@ HostRecord read_host_record(const std::string& path) {
       a.torque_off = r.flag(p, w, "torque_off");
       a.torque_off_at = csp::from_seconds(r.number(p, w, "torque_off_at_s"));
     } else {
-      r.fail(w + ".type", fmt::format("'{}' is not a process that records; known: actuator, feedback, logger, plant",
+      r.fail(w + ".type", fmt::format("'{}' is not a process that records; known: actuator, feedback, logger, observer, plant",
                                       topology::shown(type)));
     }
   }

@@ -326,22 +326,97 @@ int merge(const MergeOptions& o) {
   return write_outputs(merged, summary_file, figure_file, log);
 }
 
+namespace {
+
+// Whether the horizontal paddle, at the height it holds at home, can be under (x, y) with
+// the ball wholly on its blade (s_min to s_max from the shoulder) and the joints within
+// their limits.
+bool paddle_reaches(const nodes::Scenario& s, double x, double y) {
+  const sim::ArmGeometry& geo = s.believed.arm;
+  const double r = s.plant.ball.radius_m;
+  const auto ik = sim::inverse_kinematics(geo, sim::Vec3(x, y, geo.dg_m), 0.0);
+  if (!ik || ik->s < s.plant.paddle.s_min_m + r || ik->s > s.plant.paddle.s_max_m - r) return false;
+  for (int j = 0; j < 3; ++j) {
+    if (ik->q[j] < s.plant.arm.joint_min_rad[j] || ik->q[j] > s.plant.arm.joint_max_rad[j]) return false;
+  }
+  return true;
+}
+
+// Where a ball started at b with velocity v first comes down to the paddle's height at home.
+sim::Vec3 landing(const nodes::Scenario& s, const sim::Vec3& b, const sim::Vec3& v) {
+  const double g = s.plant.gravity.magnitude_m_s2;
+  const double h = std::max(0.0, b.z() - (s.believed.arm.dg_m + s.plant.ball.radius_m));
+  const double t = (v.z() + std::sqrt(v.z() * v.z() + 2 * g * h)) / g;
+  return b + v * t;
+}
+
+}  // namespace
+
+TrialBox trial_box(const nodes::Scenario& s) {
+  const sim::Vec3& t = s.plant.target_apex_m;
+  const double r = s.plant.ball.radius_m;
+  const sim::Camera left(s.believed.cameras.at(0)), right(s.believed.cameras.at(1));
+  // Seen: the ball's centre and a disc of its radius about it, 5 pixels inside both fields.
+  auto seen = [&](const sim::Vec3& b) {
+    for (const sim::Camera* c : {&left, &right}) {
+      for (const sim::Vec3& d : {sim::Vec3(0, 0, 0), sim::Vec3(r, 0, 0), sim::Vec3(-r, 0, 0), sim::Vec3(0, r, 0),
+                                 sim::Vec3(0, -r, 0), sim::Vec3(0, 0, r), sim::Vec3(0, 0, -r)}) {
+        const auto px = c->project(b + d);
+        if (!px || !c->in_field(*px, 5)) return false;
+      }
+    }
+    return true;
+  };
+  // Heights: what both cameras see above and below the target, less 3 cm each way (room
+  // for the box's corners), and within 30 cm of the target.
+  double top = t.z(), bottom = t.z();
+  while (top < t.z() + 0.33 && seen(sim::Vec3(t.x(), t.y(), top + 0.01))) top += 0.01;
+  while (bottom > t.z() - 0.33 && seen(sim::Vec3(t.x(), t.y(), bottom - 0.01))) bottom -= 0.01;
+  TrialBox box{0, std::max(t.z() - 0.3, bottom + 0.03), std::min(t.z() + 0.3, top - 0.03)};
+  if (box.z_min_m > box.z_max_m) box.z_min_m = box.z_max_m = t.z();
+  for (double b = 0.01; b <= 0.3 + 1e-9; b += 0.01) {
+    bool ok = true;
+    for (double sx : {-1.0, 1.0}) {
+      for (double sy : {-1.0, 1.0}) {
+        const double x = t.x() + sx * b, y = t.y() + sy * b;
+        ok = ok && seen(sim::Vec3(x, y, box.z_min_m)) && seen(sim::Vec3(x, y, box.z_max_m)) && paddle_reaches(s, x, y);
+      }
+    }
+    if (!ok) break;
+    box.xy_m = b;
+  }
+  return box;
+}
+
 int trials(const TrialOptions& o) {
   catch_signals();
   topology::Registry registry;
   nodes::register_juggler(registry);
   const topology::Topology topo = topology::load(o.topology, registry);
+  const nodes::Scenario drawn = nodes::scenario_from(topo, o.seed);
+  const TrialBox derived = trial_box(drawn);
+  const double box_xy = o.box_xy_m.value_or(derived.xy_m);
+  const double z_min = o.z_min_m.value_or(derived.z_min_m), z_max = o.z_max_m.value_or(derived.z_max_m);
+  if (z_min > z_max) {
+    throw UsageError(fmt::format("the box's lowest start ({:g} m{}) is above its highest ({:g} m{})", z_min,
+                                 o.z_min_m ? ", --z-min" : ", derived", z_max, o.z_max_m ? ", --z-max" : ", derived"));
+  }
   std::mt19937_64 rng(o.seed);
-  std::uniform_real_distribution<double> u(-1, 1), z(o.z_min_m, o.z_max_m);
+  std::uniform_real_distribution<double> u(-1, 1), z(z_min, z_max);
   int steady = 0;
+  long redrawn = 0;
   Output picture(o.picture_path, "--picture");  // opened before the trials: a bad path costs none
   std::vector<TrialStart> starts;
   sim::Vec3 apex = sim::Vec3::Zero();  // the target, for the picture (every trial's is the file's)
   const auto start = std::chrono::steady_clock::now();
   if (g_interrupted) return interrupted_start();
+  fmt::print("starts: within ±{:.2f} m of the target horizontally{}, {:.2f} to {:.2f} m high{}; velocities within ±{:.2f} m/s "
+             "horizontally, ±{:.2f} m/s vertically\n",
+             box_xy, o.box_xy_m ? " (--box-xy)" : "", z_min, z_max, o.z_min_m || o.z_max_m ? " (given)" : "", o.v_xy_m_s,
+             o.v_z_m_s);
   for (int i = 0; i < o.trials; ++i) {
     if (g_interrupted) {  // between trials: the tally so far
-      fmt::print("interrupted: {} of {} trials done, {} reached steady juggling within 20 impacts\n", i, o.trials, steady);
+      fmt::print("interrupted: {} of {} trials done, {} steady within 20 hits\n", i, o.trials, steady);
       return 130;
     }
     auto run = std::make_unique<nodes::JugglerRun>();
@@ -349,23 +424,31 @@ int trials(const TrialOptions& o) {
     prepare_calibration(run->scenario, "", false, o.seed * 1000 + static_cast<std::uint64_t>(i), false);
     const sim::Vec3 target = run->scenario.plant.target_apex_m;
     apex = target;
-    run->scenario.ball_start_m = sim::Vec3(target.x() + o.box_xy_m * u(rng), target.y() + o.box_xy_m * u(rng), z(rng));
-    run->scenario.ball_velocity_m_s = sim::Vec3(o.v_xy_m_s * u(rng), o.v_xy_m_s * u(rng), o.v_z_m_s * u(rng));
+    // A start and a velocity, drawn again (up to 1000 times) while the ball would come
+    // down where the paddle cannot be: no juggler could meet it.
+    for (int draw = 0; draw < 1000; ++draw) {
+      run->scenario.ball_start_m = sim::Vec3(target.x() + box_xy * u(rng), target.y() + box_xy * u(rng), z(rng));
+      run->scenario.ball_velocity_m_s = sim::Vec3(o.v_xy_m_s * u(rng), o.v_xy_m_s * u(rng), o.v_z_m_s * u(rng));
+      const sim::Vec3 at = landing(drawn, run->scenario.ball_start_m, run->scenario.ball_velocity_m_s);
+      if (paddle_reaches(drawn, at.x(), at.y())) break;
+      ++redrawn;
+    }
     run->scenario.reserve_after_s = 1e9;  // one ball per trial
     csp::Kernel k(o.seed * 1000 + static_cast<std::uint64_t>(i));
     topology::Network net(k, topo, registry, run.get());
     k.run_until(csp::from_seconds(o.duration_s));
-    // Steady juggling within 20 impacts: no drop, and the apexes after impacts 20-24
-    // within 5 cm of the target's height and 10 cm of it horizontally.
+    // Steady within 20 hits: no drop, and from the 20th impact to the end of the trial (5
+    // impacts at least) every impact a hit whose apex is within 10 cm of the target
+    // horizontally.
     const nodes::PlantRecord& r = *run->records.plant();
-    int good = 0;
+    int after = 0;
+    bool all_hits = true;
     for (const auto& a : r.apexes) {
-      if (a.impact >= 19 && a.impact < 24 && std::abs(a.p.z() - target.z()) < 0.05 &&
-          std::hypot(a.p.x() - target.x(), a.p.y() - target.y()) < 0.10) {
-        ++good;
-      }
+      if (a.impact < 19) continue;
+      ++after;
+      all_hits = all_hits && a.hit && std::hypot(a.p.x() - target.x(), a.p.y() - target.y()) < 0.10;
     }
-    const bool ok = r.drops == 0 && good == 5;
+    const bool ok = r.drops == 0 && after >= 5 && all_hits;
     steady += ok;
     starts.push_back({run->scenario.ball_start_m, run->scenario.ball_velocity_m_s, ok});
     const sim::Vec3& b = run->scenario.ball_start_m;
@@ -374,10 +457,10 @@ int trials(const TrialOptions& o) {
                b.x(), b.y(), b.z(), v.x(), v.y(), v.z(), r.impacts, r.hits, r.drops, ok ? "steady" : "NOT steady");
   }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  fmt::print("{} of {} trials ({:.0f} %) reached steady juggling within 20 impacts ({:.1f} s wall)\n", steady, o.trials,
-             100.0 * steady / std::max(1, o.trials), wall);
+  fmt::print("{} of {} trials ({:.0f} %) steady within 20 hits ({:.1f} s wall); {} draws redrawn: they came down off the "
+             "paddle's reach\n", steady, o.trials, 100.0 * steady / std::max(1, o.trials), wall, redrawn);
   if (picture.open()) {
-    write_png(picture.file(), picture.path(), trials_picture(starts, apex, o.box_xy_m, o.z_min_m, o.z_max_m));
+    write_png(picture.file(), picture.path(), trials_picture(starts, apex, box_xy, z_min, z_max));
     if (const std::string e = picture.close(); !e.empty()) {
       fmt::print(stderr, "patchpanel: {}\n", e);
       return 1;

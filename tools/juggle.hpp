@@ -4,8 +4,11 @@
 #include <cstdint>
 #include <array>
 #include <stdexcept>
+#include <optional>
 #include <string>
 #include <vector>
+
+#include "nodes/scenario.hpp"
 
 namespace tools {
 
@@ -51,12 +54,27 @@ struct TrialOptions {
   int trials = 50;
   std::uint64_t seed = 1;
   double duration_s = 25;
-  double box_xy_m = 0.1;        // start within ± this of the target, horizontally
-  double z_min_m = 0.4, z_max_m = 0.9;
+  // The box of starts: by default the one the cameras see and the paddle reaches
+  // (trial_box); each bound given overrides its part.
+  std::optional<double> box_xy_m;  // start within ± this of the target, horizontally
+  std::optional<double> z_min_m, z_max_m;
   double v_xy_m_s = 0.3;        // initial horizontal velocity within ± this
   double v_z_m_s = 1.0;         // initial vertical velocity within ± this
   std::string picture_path;     // --picture F.png: the starts coloured by outcome
 };
+
+/// The box of ball starts a trial draws from, worked out from the cameras and the arm
+/// as drawn: heights from the lowest to the highest point over the target that both
+/// cameras see (the ball and 5 pixels of margin inside each field), less 3 cm at each
+/// end and within 30 cm of the target apex; horizontally, the widest square about the
+/// target, in 1 cm steps up to 30 cm, whose corners at those heights both cameras see and
+/// under whose corners the paddle, horizontal at its home height, can be with the ball
+/// wholly on its blade and the joints within their limits. (A trial also draws its start
+/// and velocity again while the ball would come down beyond the paddle's reach.)
+struct TrialBox {
+  double xy_m, z_min_m, z_max_m;
+};
+TrialBox trial_box(const nodes::Scenario& s);
 
 /// Runs the trials; returns the process exit status (130 if interrupted).
 int trials(const TrialOptions& o);

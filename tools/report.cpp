@@ -135,6 +135,7 @@ Merge::Merge(std::vector<HostRecord> hosts, bool need_plant) : hosts_(std::move(
       once(process_at, "process", name, h);
     }
     for (const auto& [name, f] : rs.feedback) once(process_at, "process", name, h);
+    for (const auto& [name, o] : rs.observers) once(process_at, "process", name, h);
     for (const auto& [name, l] : rs.loggers) {
       if (logger_) {
         throw UsageError(fmt::format("merge: two records hold a logger: {} in {} and {} in {}; the log joins one logger's streams",
@@ -191,7 +192,7 @@ ordered_json Merge::summary() const {
   double spin_us = 0, cpu_s = 0;
   std::uint64_t interlock_trips = 0, estimates = 0;
   std::uint32_t actuators_off = 0;
-  std::vector<float> late;
+  std::vector<float> late, vision;
   for (const HostRecord& h : hosts_) {
     interrupted = interrupted || h.interrupted;
     threads += h.threads;
@@ -203,6 +204,7 @@ ordered_json Merge::summary() const {
     }
     for (const auto& [name, l] : h.records.loggers) estimates += l.estimates;
     for (const auto& [name, f] : h.records.feedback) late.insert(late.end(), f.loop_lateness_us.begin(), f.loop_lateness_us.end());
+    for (const auto& [name, o] : h.records.observers) vision.insert(vision.end(), o.vision_delay_ms.begin(), o.vision_delay_ms.end());
   }
   const double t_end = sim_seconds(), wall_s = wall_seconds();
   ordered_json j;
@@ -253,6 +255,10 @@ ordered_json Merge::summary() const {
   timing["feedback_loop_lateness_p99_us"] = pct(0.99);
   timing["feedback_loop_lateness_max_us"] = late.empty() ? 0.0 : late.back();
   timing["feedback_loop_deadline_misses"] = std::count_if(late.begin(), late.end(), [](float x) { return x > 1000; });
+  // Figure 5's delay: from a field's exposure to its measurement at the observer.
+  std::sort(vision.begin(), vision.end());
+  timing["vision_delay_p50_ms"] = vision.empty() ? 0.0 : vision[vision.size() / 2];
+  timing["vision_delay_max_ms"] = vision.empty() ? 0.0 : vision.back();
   timing["cpu_seconds"] = cpu_s;
   timing["cpu_fraction_of_one_core"] = cpu_s / wall_s;
   bool clocks = false;

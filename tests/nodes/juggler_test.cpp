@@ -2,6 +2,7 @@
 
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 
@@ -72,6 +73,20 @@ TEST_CASE("gravity, tilted from the base axis, is found by the plumb bob and bel
   const auto a = nodes::scenario_from(Juggle(1).topo, 1).plant.gravity.tilt_azimuth_rad;
   const auto b = nodes::scenario_from(Juggle(1).topo, 2).plant.gravity.tilt_azimuth_rad;
   CHECK(a != b);
+}
+
+TEST_CASE("from a field's exposure to its measurement takes 1/30 s, as Figure 5 shows") {
+  Juggle j;
+  j.k.run_until(csp::from_seconds(10));
+  std::vector<float> d = j.run->records.observers.at("observer").vision_delay_ms;
+  REQUIRE(d.size() > 500);  // 60 measurements a second
+  std::sort(d.begin(), d.end());
+  const double median = d[d.size() / 2];
+  MESSAGE("vision delay: median ", median, " ms, max ", d.back(), " ms");
+  // A field's read-out (16.7 ms), then the board's window (2880 px, 16.1 ms), the links
+  // and the triangulation.
+  CHECK(median == doctest::Approx(1000.0 / 30).epsilon(0.05));
+  CHECK(d.front() > 1000.0 / 60);
 }
 
 TEST_CASE("hits count impacts that send the ball to its target, not a ball bouncing on a paddle at rest") {

@@ -279,7 +279,7 @@ via = "bus"
     const double t = c.field / 60.0;
     const sim::Pixel truth = *cam.project({0.5 + 0.1 * t, 0.02, 0.3 + 1.5 * t - 4.9 * t * t});
     CHECK((sim::Pixel(c.u, c.v) - truth).norm() < 0.5);
-    CHECK(c.pixels == (c.field == 0 ? 512u * 256u / 8 : 48u * 60u));  // a search, then windows
+    CHECK(c.pixels == (c.field == 0 ? 512u * 256u / 32 : 48u * 60u));  // a search, then windows
   }
 }
 

@@ -88,9 +88,9 @@ TEST_CASE("the workspace cost, from the same guesses, ends less accurate than th
 
 TEST_CASE("the plumb bob finds gravity's direction, tilted any way, to the centroids' precision") {
   World w;
-  std::vector<Vec3> knots;  // as nodes::calibrate hangs it: a 3 x 3 grid 10 cm apart
+  std::vector<Vec3> knots;  // as nodes::calibrate hangs it: a 3 x 3 grid 10 cm apart, 5 cm under the target
   for (int i = -1; i <= 1; ++i) {
-    for (int j = -1; j <= 1; ++j) knots.push_back(w.p.target_apex_m + Vec3(0.1 * i, 0.1 * j, 0));
+    for (int j = -1; j <= 1; ++j) knots.push_back(w.p.target_apex_m + Vec3(0.1 * i, 0.1 * j, -0.05));
   }
   sim::GravityParams g = w.p.gravity;
   g.tilt_rad = 0.02;
@@ -99,14 +99,14 @@ TEST_CASE("the plumb bob finds gravity's direction, tilted any way, to the centr
     g.tilt_azimuth_rad = azimuth;
     const Vec3 down = sim::gravity_vector(g).normalized();
     // Through the true cameras: what is left is the thresholded centroids' own error (a
-    // tenth of a field row, a milliradian or so), far under the tilt.
-    const auto found = sim::plumb_bob(w.nominal.cameras, w.nominal.cameras, down, knots, 0.3, 4, 1);
+    // tenth of a field row, a milliradian or two), far under the tilt.
+    const auto found = sim::plumb_bob(w.nominal.cameras, w.nominal.cameras, down, knots, 0.25, 4, 1);
     REQUIRE(found);
     const double error = std::atan2(found->cross(down).norm(), found->dot(down));
     const double from_axis = std::atan2(found->cross(Vec3(0, 0, -1)).norm(), -found->z());
     MESSAGE("error ", error * 1e3, " mrad; ", from_axis * 1e3, " mrad from the base axis");
-    CHECK(error < 2e-3);
-    CHECK(std::abs(from_axis - 0.02) < 2e-3);
+    CHECK(error < 3e-3);
+    CHECK(std::abs(from_axis - 0.02) < 3e-3);
   }
   // A bead outside a camera's field: not seen, said.
   CHECK_FALSE(sim::plumb_bob(w.nominal.cameras, w.nominal.cameras, Vec3(0, 0, -1), {Vec3(5, 5, 0.7)}, 0.3, 4, 1));

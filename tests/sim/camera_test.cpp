@@ -2,6 +2,8 @@
 
 #include <doctest/doctest.h>
 
+#include <cmath>
+
 #include <random>
 
 using sim::Pixel;
@@ -81,5 +83,34 @@ TEST_CASE("a window renders exactly the pixels of the whole field") {
   const cv::Mat w = r.left.render_window(x, r.p.ball.radius_m, 77, window);
   CHECK(cv::countNonZero(w != field(window)) == 0);
   CHECK(cv::countNonZero(field > 200) > 30);  // the ball is there, white on black
-  CHECK(cv::mean(field)[0] < 10);
+  CHECK(std::abs(cv::mean(field)[0] - r.p.cameras[0].background_grey) < 1);  // the black cloth's grey, and noise
+}
+
+TEST_CASE("the shutter blurs a moving ball along its motion, dimmer and longer, its centroid where it was") {
+  Rig r;
+  const Vec3 x(0.45, 0.05, 0.4);
+  const cv::Rect window(200, 100, 120, 120);
+  const double t = r.left.threshold();
+  CHECK(t == doctest::Approx((r.p.cameras[0].background_grey + r.p.cameras[0].ball_grey) / 2));
+  const cv::Mat still = r.left.render_window(x, r.p.ball.radius_m, 5, window & cv::Rect(0, 0, 512, 256));
+  // 4 m/s down (the ball's speed at an impact): 2 mm in the 1/2000 s shutter, half a line.
+  const cv::Mat moving = r.left.render_window(x, r.p.ball.radius_m, 5, window & cv::Rect(0, 0, 512, 256), Vec3(0, 0, -4));
+  auto rows_lit = [&](const cv::Mat& m) {
+    int n = 0;
+    for (int y = 0; y < m.rows; ++y) n += cv::countNonZero(m.row(y) > t) > 0;
+    return n;
+  };
+  double peak_still, peak_moving;
+  cv::minMaxLoc(still, nullptr, &peak_still);
+  cv::minMaxLoc(moving, nullptr, &peak_moving);
+  CHECK(peak_moving < peak_still - 5);                // dimmer
+  CHECK(rows_lit(moving) >= rows_lit(still));        // no shorter along the motion
+  CHECK(cv::sum(moving)[0] == doctest::Approx(cv::sum(still)[0]).epsilon(0.01));  // as much light
+  const auto a = sim::windowed_centroid(still, window.tl(), t), b = sim::windowed_centroid(moving, window.tl(), t);
+  REQUIRE(a);
+  REQUIRE(b);
+  CHECK((a->px - b->px).norm() < 0.15);  // the blur is about the exposure's middle
+  // Sideways (x in the image), the blur stretches the blob across the line instead.
+  const cv::Mat across = r.left.render_window(x, r.p.ball.radius_m, 5, window & cv::Rect(0, 0, 512, 256), Vec3(8, 0, 0));
+  CHECK(cv::countNonZero(across > t) > cv::countNonZero(still > t));
 }
