@@ -186,8 +186,7 @@ Process pixel_processor(In<FieldScene> field, In<ImageCentroid> hint_in, Out<Ima
       co_await csp::compute(csp::ops(kOpsPerPixel * out.pixels));
     } else {
       // Lost: search the whole field on a grid of every eighth pixel of every fourth line
-      // (the ball's image is about 9 pixels wide and 4.5 lines tall, so one sample at
-      // least falls on it): 4096 pixels, 23 ms, done before this board's next field, 33 ms
+      // (the ball's image is about 18 pixels wide and 9 lines tall, so samples fall on it): 4096 pixels, 23 ms, done before this board's next field, 33 ms
       // later. Where the grid finds the ball, its centroid is taken over the field.
       const cv::Mat f = cam.render_field(to_vec(scene->ball), radius, noise_seed(scene->field), to_vec(scene->ball_v));
       c = sim::windowed_centroid(f, {0, 0}, threshold);

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstring>
 #include <exception>
+#include <filesystem>
 
 #include "calibrate.hpp"
 #include "commstime.hpp"
@@ -64,10 +65,10 @@ int main(int argc, char** argv) {
   run->add_option("--record", ro.record_path, "write this host's record of the run as JSON (for 'patchpanel merge')");
   run->add_flag("--no-predictor", ro.predictor_off, "switch the predictor off (the observer's estimate is used as if current)");
   run->add_option("--calibration", ro.calibration_path,
-                  "the cameras and arm as `patchpanel calibrate` found them (default: calibrate first, if the world "
-                  "differs from its drawings)")
+                  "the cameras, arm and gravity as `patchpanel calibrate` found them (default: calibrate first, if the "
+                  "world differs from its drawings)")
       ->check(CLI::ExistingFile);
-  run->add_flag("--uncalibrated", ro.uncalibrated, "juggle with the cameras and arm as drawn, not calibrated");
+  run->add_flag("--uncalibrated", ro.uncalibrated, "juggle with the cameras, arm and gravity as drawn, not calibrated");
   std::vector<std::string> impulses;
   run->add_option("--impulse", impulses, "push the ball at a time: T,DVX,DVY,DVZ (s, m/s); repeatable")->check(tools::impulse());
   bool quiet = false;
@@ -121,9 +122,9 @@ int main(int argc, char** argv) {
   node->add_option("--log", no.log_path, "write the CSV log (the host of the plant and the logger only)");
   node->add_option("--figure", no.figure_path, "write Figure 2 as PNG (the plant's host only)")->check(tools::ending_in(".png", "PNG"));
   node->add_flag("--no-predictor", no.predictor_off, "switch the predictor off (give it on every host)");
-  node->add_option("--calibration", no.calibration_path, "the cameras and arm as calibrated, as for `run` (give it on every host)")
+  node->add_option("--calibration", no.calibration_path, "the cameras, arm and gravity as calibrated, as for `run` (give it on every host)")
       ->check(CLI::ExistingFile);
-  node->add_flag("--uncalibrated", no.uncalibrated, "juggle with the cameras and arm as drawn (give it on every host)");
+  node->add_flag("--uncalibrated", no.uncalibrated, "juggle with the cameras, arm and gravity as drawn (give it on every host)");
   node->add_option("--security", no.security_dir, "DDS Security: the credentials' directory (patchpanel certs), over the file's [security]");
   node->add_flag("--record-log", no.keep_log, "keep the log's streams in the record (for `merge --log`)");
   bool node_quiet = false;
@@ -150,6 +151,14 @@ int main(int argc, char** argv) {
   launch->add_flag("--quiet", launch_quiet, "no progress line");
   std::string launch_security;
   launch->add_option("--security", launch_security, "DDS Security: the credentials' directory (patchpanel certs), over the file's [security]");
+  std::string launch_calibration;
+  bool launch_uncalibrated = false;
+  launch->add_option("--calibration", launch_calibration,
+                     "the cameras, arm and gravity as `patchpanel calibrate` found them, for every node (default: each node "
+                     "calibrates first, all alike)")
+      ->check(CLI::ExistingFile);
+  launch->add_flag("--uncalibrated", launch_uncalibrated, "every node juggles with the cameras, arm and gravity as drawn")
+      ->excludes(launch->get_option("--calibration"));
 
   // `certs`: the DDS Security credentials of a distributed network (tools/certs.hpp).
   std::string certs_topology, certs_out, certs_key = "ec";
@@ -254,6 +263,10 @@ int main(int argc, char** argv) {
         }
         if (!lo.log_path.empty()) lo.node_args.push_back("--record-log");
         if (!launch_security.empty()) lo.node_args.insert(lo.node_args.end(), {"--security", launch_security});
+        if (!launch_calibration.empty()) {
+          lo.node_args.insert(lo.node_args.end(), {"--calibration", std::filesystem::absolute(launch_calibration).string()});
+        }
+        if (launch_uncalibrated) lo.node_args.push_back("--uncalibrated");
         return tools::launch(lo);
       }
       if (*merge) return tools::merge(mo);

@@ -185,6 +185,11 @@ def case_bad_input():
            "it runs in one process (patchpanel run)")
     expect(["node", f, "--host", "vision", "--address", "mars=10.0.0.1"],
            "patchpanel: --address \"mars=10.0.0.1\": unknown host 'mars'; known: vision, control, arm")
+    missing = os.path.join(WORK, "no-such-calibration.toml")
+    expect(["launch", f, "--calibration", missing],
+           f"patchpanel: --calibration: File does not exist: {missing}; see 'patchpanel --help'")
+    expect(["launch", f, "--calibration", f, "--uncalibrated"],
+           "patchpanel: --calibration excludes --uncalibrated; see 'patchpanel --help'")
     # A host missing: one line naming it after --wait.
     st, _, se = run([PATCHPANEL, "node", f, "--host", "vision", "--wait", "2", "--duration", "1"], timeout=30)
     if st != 2 or not se.startswith("patchpanel: host") or "not seen within 2 s" not in se or se.count("\n") != 1:
