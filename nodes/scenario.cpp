@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <random>
 
 #include "sim/kinematics.hpp"
@@ -192,12 +193,17 @@ CalibrationRun calibrate(Scenario& s, int poses, std::uint64_t seed, sim::Cost c
   r.gravity_before_rad = angle(s.believed.gravity_direction);
   if (r.fit.converged) {
     // The plumb bob, 25 cm of line, its knot 5 cm under the target apex (the middle of
-    // what the cameras see) and 10 cm about it on a 3 × 3 grid, 4 fields each.
-    std::vector<sim::Vec3> knots;
-    for (int i = -1; i <= 1; ++i) {
-      for (int j = -1; j <= 1; ++j) knots.push_back(s.plant.target_apex_m + sim::Vec3(0.1 * i, 0.1 * j, -0.05));
+    // what the cameras see) and 10 cm about it on a 3 × 3 grid, 4 fields each. Where the
+    // cameras see none of those (a target near a field's top), it is hung lower.
+    std::optional<sim::Vec3> g;
+    for (const double below : {0.05, 0.20, 0.35}) {
+      std::vector<sim::Vec3> knots;
+      for (int i = -1; i <= 1; ++i) {
+        for (int j = -1; j <= 1; ++j) knots.push_back(s.plant.target_apex_m + sim::Vec3(0.1 * i, 0.1 * j, -below));
+      }
+      g = sim::plumb_bob(s.plant.cameras, r.fit.k.cameras, down, knots, 0.25, 4, seed);
+      if (g) break;
     }
-    const auto g = sim::plumb_bob(s.plant.cameras, r.fit.k.cameras, down, knots, 0.25, 4, seed);
     if (g) {
       r.fit.k.gravity_direction = *g;
       r.gravity_after_rad = angle(*g);
