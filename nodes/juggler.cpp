@@ -140,7 +140,7 @@ Process plant_process(std::vector<Out<FieldScene>> fields, std::vector<Out<Joint
 constexpr int kWindowW = 48, kWindowH = 60;
 // A board's T800 reads each pixel of its window from the memory board, thresholds it and
 // adds it to three moment sums: 56 instructions a pixel, so that a window of the paper's
-// 3000 pixels takes one field time (16.8 ms at 10 MIPS). That is what §4.1's limit and
+// 3000 pixels takes about one field time (16.8 ms at 10 MIPS; this board's 2880, 16.1 ms). That is what §4.1's limit and
 // Figure 5 say: a board's result must reach its neighbour before the next field is in,
 // and the delay from exposure to measurement is 1/30 s (a field's read-out, then its
 // window). Measured: 33 ms, the summary's timing.vision_delay_p50_ms.
@@ -187,7 +187,8 @@ Process pixel_processor(In<FieldScene> field, In<ImageCentroid> hint_in, Out<Ima
     } else {
       // Lost: search the whole field on a grid of every eighth pixel of every fourth line
       // (the ball's image is about 18 pixels wide and 9 lines tall, so samples fall on it): 4096 pixels, 23 ms, done before this board's next field, 33 ms
-      // later. Where the grid finds the ball, its centroid is taken over the field.
+      // later. That is the cost charged; the ball itself is found over the whole field
+      // (the grid's detection idealised: it cannot miss an image this size).
       const cv::Mat f = cam.render_field(to_vec(scene->ball), radius, noise_seed(scene->field), to_vec(scene->ball_v));
       c = sim::windowed_centroid(f, {0, 0}, threshold);
       out.pixels = static_cast<std::uint32_t>(f.total() / 32);

@@ -63,8 +63,9 @@ void believe(Scenario& s, const sim::Calibration& k);
 bool needs_calibration(const Scenario& s);
 
 /// Appendix A's calibration of `s`'s world from the drawings (sim/calibration.hpp):
-/// `poses` poses, the image-space cost; then the plumb bob, hung from the target apex,
-/// seen through the fitted cameras gives gravity's direction. The result is believed if
+/// `poses` poses, the image-space cost; then the plumb bob, hung at nine places 5 cm
+/// under the target apex (20 or 35 cm if the cameras see none there), seen through the
+/// fitted cameras, gives gravity's direction. The result is believed if
 /// the fit converged (and the plumb bob was seen: else `fit.converged` is false and
 /// `fit.why` says so).
 struct CalibrationRun {

@@ -76,8 +76,8 @@ constexpr double kPlumbBeadRadius = 0.02;
 /// (their noise differs), the centroids are found as the pixel processors find the ball,
 /// and the believed cameras `k` triangulate them (13). The direction from knot to bob of
 /// the beads' mean positions, averaged over the knots (a field's rows are 4.4 mm apart
-/// at the target: one bead's centroid is off by up to 0.15 of a row, 2 mrad over 30 cm of
-/// line; hanging the bob in several places averages that down). A knot where a camera
+/// at the target: one bead's centroid is off by up to 0.15 of a row, 2.6 mrad over 25 cm
+/// of line; hanging the bob in several places averages that down). A knot where a camera
 /// does not see a bead is left out; empty if none is left.
 std::optional<Vec3> plumb_bob(const std::vector<CameraParams>& truth, const std::vector<CameraParams>& k,
                               const Vec3& gravity, const std::vector<Vec3>& knots, double length_m, int fields,

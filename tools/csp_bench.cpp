@@ -273,8 +273,8 @@ void BM_PlantStep(benchmark::State& state) {
 }
 BENCHMARK(BM_PlantStep);
 
-// What one pixel processor does per field: render its 60x30 window (1800 px, under the
-// paper's 3000) with the ball and noise, threshold it, take first moments.
+// What one pixel processor does per field: render a 60x30 window (1800 px; the juggler's
+// boards read 48x60) with the ball and noise, threshold it, take first moments.
 void BM_RenderWindowCentroid(benchmark::State& state) {
   const sim::PlantParams p = sim::default_params();
   const sim::Camera cam(p.cameras[0]);
@@ -284,7 +284,7 @@ void BM_RenderWindowCentroid(benchmark::State& state) {
   std::uint64_t seed = 0;
   for (auto _ : state) {
     const cv::Mat w = cam.render_window(ball, p.ball.radius_m, ++seed, window);
-    benchmark::DoNotOptimize(sim::windowed_centroid(w, window.tl(), 128));
+    benchmark::DoNotOptimize(sim::windowed_centroid(w, window.tl(), cam.threshold()));
   }
 }
 BENCHMARK(BM_RenderWindowCentroid);

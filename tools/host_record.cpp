@@ -106,7 +106,7 @@ ordered_json plant_json(const nodes::PlantRecord& p) {
   j["longest_run_hits"] = p.longest_run_hits;
   j["last_t_s"] = p.last_t_s;
   ordered_json apexes = ordered_json::array();
-  for (const auto& a : p.apexes) apexes.push_back({a.t_s, a.p.x(), a.p.y(), a.p.z(), a.impact, a.in_run_after_20 ? 1 : 0});
+  for (const auto& a : p.apexes) apexes.push_back({a.t_s, a.p.x(), a.p.y(), a.p.z(), a.impact, a.in_run_after_20 ? 1 : 0, a.hit ? 1 : 0});
   j["apexes"] = std::move(apexes);
   j["trajectory_until_s"] = p.trajectory_until_s;
   ordered_json traj = ordered_json::array();
@@ -131,9 +131,9 @@ void read_plant(const Reader& r, const json& j, const std::string& w, nodes::Pla
   p.run_hits = r.count(j, w, "run_hits");
   p.longest_run_hits = r.count(j, w, "longest_run_hits");
   p.last_t_s = r.number(j, w, "last_t_s");
-  r.tuples(r.array(j, w, "apexes"), w + ".apexes", 6, [&](const std::vector<double>& x, const json& e) {
+  r.tuples(r.array(j, w, "apexes"), w + ".apexes", 7, [&](const std::vector<double>& x, const json& e) {
     if (!e[4].is_number_unsigned()) r.fail(w + ".apexes", "an impact index is not a whole number");
-    p.apexes.push_back({x[0], sim::Vec3(x[1], x[2], x[3]), e[4].get<std::uint64_t>(), x[5] != 0});
+    p.apexes.push_back({x[0], sim::Vec3(x[1], x[2], x[3]), e[4].get<std::uint64_t>(), x[5] != 0, x[6] != 0});
   });
   p.trajectory_until_s = r.number(j, w, "trajectory_until_s");
   r.tuples(r.array(j, w, "trajectory"), w + ".trajectory", 4,

@@ -376,8 +376,10 @@ TrialBox trial_box(const nodes::Scenario& s) {
   if (box.z_min_m > box.z_max_m) box.z_min_m = box.z_max_m = t.z();
   for (double b = 0.01; b <= 0.3 + 1e-9; b += 0.01) {
     bool ok = true;
-    for (double sx : {-1.0, 1.0}) {
-      for (double sy : {-1.0, 1.0}) {
+    // The corners and the middles of the edges (the paddle's reach is a ring about the
+    // base: an edge's middle can be nearer the base than its corners).
+    for (double sx : {-1.0, 0.0, 1.0}) {
+      for (double sy : {-1.0, 0.0, 1.0}) {
         const double x = t.x() + sx * b, y = t.y() + sy * b;
         ok = ok && seen(sim::Vec3(x, y, box.z_min_m)) && seen(sim::Vec3(x, y, box.z_max_m)) && paddle_reaches(s, x, y);
       }
@@ -412,8 +414,13 @@ int trials(const TrialOptions& o) {
   if (g_interrupted) return interrupted_start();
   fmt::print("starts: within ±{:.2f} m of the target horizontally{}, {:.2f} to {:.2f} m high{}; velocities within ±{:.2f} m/s "
              "horizontally, ±{:.2f} m/s vertically\n",
-             box_xy, o.box_xy_m ? " (--box-xy)" : "", z_min, z_max, o.z_min_m || o.z_max_m ? " (given)" : "", o.v_xy_m_s,
-             o.v_z_m_s);
+             box_xy, o.box_xy_m ? " (--box-xy)" : "", z_min, z_max,
+             o.z_min_m && o.z_max_m ? " (--z-min, --z-max)" : o.z_min_m ? " (--z-min)" : o.z_max_m ? " (--z-max)" : "",
+             o.v_xy_m_s, o.v_z_m_s);
+  if (o.duration_s < 20) {
+    fmt::print("note: --duration {:g} s leaves fewer than the 25 impacts (0.7 s each) a trial needs to be steady\n",
+               o.duration_s);
+  }
   for (int i = 0; i < o.trials; ++i) {
     if (g_interrupted) {  // between trials: the tally so far
       fmt::print("interrupted: {} of {} trials done, {} steady within 20 hits\n", i, o.trials, steady);
@@ -426,12 +433,17 @@ int trials(const TrialOptions& o) {
     apex = target;
     // A start and a velocity, drawn again (up to 1000 times) while the ball would come
     // down where the paddle cannot be: no juggler could meet it.
-    for (int draw = 0; draw < 1000; ++draw) {
+    bool reachable = false;
+    for (int draw = 0; draw < 1000 && !reachable; ++draw) {
       run->scenario.ball_start_m = sim::Vec3(target.x() + box_xy * u(rng), target.y() + box_xy * u(rng), z(rng));
       run->scenario.ball_velocity_m_s = sim::Vec3(o.v_xy_m_s * u(rng), o.v_xy_m_s * u(rng), o.v_z_m_s * u(rng));
       const sim::Vec3 at = landing(drawn, run->scenario.ball_start_m, run->scenario.ball_velocity_m_s);
-      if (paddle_reaches(drawn, at.x(), at.y())) break;
-      ++redrawn;
+      reachable = paddle_reaches(drawn, at.x(), at.y());
+      if (!reachable) ++redrawn;
+    }
+    if (!reachable) {
+      throw UsageError(fmt::format("trial {}: 1000 draws from the box all come down beyond the paddle's reach; give a box "
+                                   "(--box-xy, --z-min, --z-max) or velocities (--v-xy, --v-z) it can meet", i));
     }
     run->scenario.reserve_after_s = 1e9;  // one ball per trial
     csp::Kernel k(o.seed * 1000 + static_cast<std::uint64_t>(i));

@@ -81,8 +81,8 @@ int main(int argc, char** argv) {
   trials->add_option("--seed", to.seed, "seed of the draws and of each trial's noise")->check(tools::integer_in(0, UINT64_MAX / 1000 - 1));
   trials->add_option("--duration", to.duration_s, "seconds of simulated time per trial")->check(tools::number_in(1.0, 1e5))->capture_default_str();
   trials->add_option("--box-xy", to.box_xy_m, "start within ± this many m of the target, horizontally (default: what the cameras see and the paddle reaches, printed first)")->check(tools::number_in(0.0, 0.3));
-  trials->add_option("--z-min", to.z_min_m, "lowest start height, m (default: 30 cm under the target)")->check(tools::number_in(0.1, 2.0));
-  trials->add_option("--z-max", to.z_max_m, "highest start height, m (default: the highest both cameras see above the target, at most 30 cm above)")->check(tools::number_in(0.1, 2.0));
+  trials->add_option("--z-min", to.z_min_m, "lowest start height, m (default: 30 cm under the target, or 3 cm above the lowest point both cameras see there)")->check(tools::number_in(0.1, 2.0));
+  trials->add_option("--z-max", to.z_max_m, "highest start height, m (default: 3 cm under the highest point both cameras see above the target, at most 30 cm above it)")->check(tools::number_in(0.1, 2.0));
   trials->add_option("--v-xy", to.v_xy_m_s, "initial horizontal speed within ± this, m/s")->check(tools::number_in(0.0, 2.0));
   trials->add_option("--v-z", to.v_z_m_s, "initial vertical speed within ± this, m/s")->check(tools::number_in(0.0, 5.0));
   trials->add_option("--picture", to.picture_path, "write the domain of attraction as PNG: the starts, green if steady, red if not")

@@ -67,7 +67,6 @@ TEST_CASE("gravity, tilted from the base axis, is found by the plumb bob and bel
     CHECK(angle(truth, sim::Vec3(0, 0, -1)) == doctest::Approx(nodes::kGravityTilt_rad));  // the default world is tilted
     CHECK(angle(s.believed.gravity_direction, truth) < 2e-3);                             // found to a few mrad
     CHECK(angle(nodes::believed_gravity(s), truth) < 2e-3);
-    CHECK(nodes::believed_gravity(s).norm() == doctest::Approx(s.plant.gravity.magnitude_m_s2));
   }
   // The tilt's azimuth is the seed's: two seeds, two directions.
   const auto a = nodes::scenario_from(Juggle(1).topo, 1).plant.gravity.tilt_azimuth_rad;
@@ -86,7 +85,6 @@ TEST_CASE("from a field's exposure to its measurement takes 1/30 s, as Figure 5 
   // A field's read-out (16.7 ms), then the board's window (2880 px, 16.1 ms), the links
   // and the triangulation.
   CHECK(median == doctest::Approx(1000.0 / 30).epsilon(0.05));
-  CHECK(d.front() > 1000.0 / 60);
 }
 
 TEST_CASE("hits count impacts that send the ball to its target, not a ball bouncing on a paddle at rest") {

@@ -104,7 +104,9 @@ TEST_CASE("the shutter blurs a moving ball along its motion, dimmer and longer, 
   cv::minMaxLoc(still, nullptr, &peak_still);
   cv::minMaxLoc(moving, nullptr, &peak_moving);
   CHECK(peak_moving < peak_still - 5);                // dimmer
-  CHECK(rows_lit(moving) >= rows_lit(still));        // no shorter along the motion
+  // 16 m/s: 8 mm over the shutter, near two lines: longer along the motion.
+  const cv::Mat fast = r.left.render_window(x, r.p.ball.radius_m, 5, window & cv::Rect(0, 0, 512, 256), Vec3(0, 0, -16));
+  CHECK(rows_lit(fast) > rows_lit(still));
   CHECK(cv::sum(moving)[0] == doctest::Approx(cv::sum(still)[0]).epsilon(0.01));  // as much light
   const auto a = sim::windowed_centroid(still, window.tl(), t), b = sim::windowed_centroid(moving, window.tl(), t);
   REQUIRE(a);

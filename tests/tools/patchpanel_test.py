@@ -109,13 +109,13 @@ def case_trials_picture():
 def case_trials_box():
     """trials print the box they draw from: by default what the drawn cameras see and the paddle reaches (Figure 4's
     file: ±16 cm, 0.38 to 0.83 m), or each bound given; a box whose lowest start is above its highest is one line."""
-    rc, so, _ = pp("trials", yale(), "--trials", "1", "--duration", "2", timeout=60)
+    rc, so, _ = pp("trials", yale(), "--trials", "1", "--duration", "20", timeout=60)
     want = ("starts: within ±0.16 m of the target horizontally, 0.38 to 0.83 m high; velocities within ±0.30 m/s "
             "horizontally, ±1.00 m/s vertically")
     if rc != 0 or so.splitlines()[:1] != [want]:
         failures.append(f"trials: exit {rc}, first line {so.splitlines()[:1]}, expected {want!r}")
-    rc, so, _ = pp("trials", yale(), "--trials", "1", "--duration", "2", "--box-xy", "0.05", "--z-max", "0.7", timeout=60)
-    want = ("starts: within ±0.05 m of the target horizontally (--box-xy), 0.38 to 0.70 m high (given); velocities within "
+    rc, so, _ = pp("trials", yale(), "--trials", "1", "--duration", "20", "--box-xy", "0.05", "--z-max", "0.7", timeout=60)
+    want = ("starts: within ±0.05 m of the target horizontally (--box-xy), 0.38 to 0.70 m high (--z-max); velocities within "
             "±0.30 m/s horizontally, ±1.00 m/s vertically")
     if rc != 0 or so.splitlines()[:1] != [want]:
         failures.append(f"trials --box-xy --z-max: exit {rc}, first line {so.splitlines()[:1]}, expected {want!r}")
