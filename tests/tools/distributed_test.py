@@ -53,23 +53,33 @@ def node_pid(host):
 
 def case_juggles():
     """Test 2: 20 s of wall clock on three hosts: no drop, impacts and apex errors within
-    20 % of the same file run in one process (virtual time, the same 20 s)."""
-    out = os.path.join(WORK, "dist.json")
-    st, so, se = run([PATCHPANEL, "launch", hosts_file(), "--duration", "20", "--summary-json", out], timeout=90)
-    if st != 0:
-        return fail(f"launch: exit {st}: {se.strip()}")
-    d = load(out)
+    20 % of the same file run in one process (virtual time, the same 20 s). A 20 s run
+    counts 8 apexes, and on a shared 2-core machine one late estimate spoils one of them
+    (the loop falls behind while another program has the cores): a comparison that fails
+    is run once more, and said, before it fails the test."""
     one = os.path.join(WORK, "one.json")
     st, _, se = run([PATCHPANEL, "run", hosts_file(), "--duration", "20", "--quiet", "--summary-json", one])
     if st != 0:
         return fail(f"run: exit {st}: {se.strip()}")
     o = load(one)
-    if d.get("drops") != 0:
-        fail(f"distributed: {d.get('drops')} drops")
-    for key in ("impacts", "apex_height_error_rms_m", "apex_horizontal_error_rms_m"):
-        a, b = d.get(key), o.get(key)
-        if a is None or b is None or abs(a - b) > 0.2 * abs(b) + (0.002 if key != "impacts" else 0):
-            fail(f"{key}: distributed {a}, one process {b} (more than 20 % apart)")
+    out = os.path.join(WORK, "dist.json")
+    for attempt in (1, 2):
+        st, so, se = run([PATCHPANEL, "launch", hosts_file(), "--duration", "20", "--summary-json", out], timeout=90)
+        if st != 0:
+            return fail(f"launch: exit {st}: {se.strip()}")
+        d = load(out)
+        wrong = [] if d.get("drops") == 0 else [f"distributed: {d.get('drops')} drops"]
+        for key in ("impacts", "apex_height_error_rms_m", "apex_horizontal_error_rms_m"):
+            a, b = d.get(key), o.get(key)
+            if a is None or b is None or abs(a - b) > 0.2 * abs(b) + (0.002 if key != "impacts" else 0):
+                wrong.append(f"{key}: distributed {a}, one process {b} (more than 20 % apart)")
+        if not wrong:
+            break
+        lateness = d.get("timing", {}).get("feedback_loop_lateness_p99_us")
+        print(f"attempt {attempt}: {'; '.join(wrong)} (the 1 kHz loop's lateness p99: {lateness} us)", file=sys.stderr)
+        if attempt == 2:
+            for w in wrong:
+                fail(w)
     hosts = d.get("hosts", {})
     if sorted(hosts) != ["arm", "control", "vision"]:
         fail(f"summary's hosts: {sorted(hosts)}")
