@@ -473,17 +473,21 @@ std::chrono::steady_clock::time_point Host::start(std::chrono::milliseconds wait
   };
 
   // 1. Every peer matched, and a HELLO each way: each says whether it has the other's.
-  // A peer gets one when that changes, and again every 100 ms until this host has all and
-  // all have this one's (a HELLO written before the peer's reader knows this writer may be
-  // lost; and a peer that has this host's may still need to hear that this host has its
-  // own). Never one per wake-up: two hosts answering each other's HELLOs at once would
-  // trade them as fast as the transport goes, and a secured reader still exchanging keys
-  // acknowledges none, so the reliable writer fills and blocks.
+  // A peer gets one when that changes, and again every quarter lease (at most 100 ms)
+  // until this host has all and all have this one's (a HELLO written before the peer's
+  // reader knows this writer may be lost; a peer that has this host's may still need to
+  // hear that this host has its own; and while a host waits for a missing one, the
+  // HELLOs keep its matched peers' leases renewed: at 100 ms a 50 ms lease ran out during
+  // a long wait). Never one per wake-up: two hosts answering each other's HELLOs at once
+  // would trade them as fast as the transport goes, and a secured reader still
+  // exchanging keys acknowledges none, so the reliable writer fills and blocks.
   struct Greeting {
     int said = -1;  // what the last HELLO said (has theirs: 1, not yet: 0), -1 before any
     std::chrono::steady_clock::time_point at{};
   };
   std::vector<Greeting> greeted(n);
+  const auto again = std::min<std::chrono::nanoseconds>(std::chrono::milliseconds(100),
+                                                        std::chrono::nanoseconds(config_.lease_ns / 4));
   for (;;) {
     std::vector<std::size_t> to_greet;
     {
@@ -530,12 +534,12 @@ std::chrono::steady_clock::time_point Host::start(std::chrono::milliseconds wait
         has_theirs = m.peers[p].hello ? 1 : 0;
       }
       const auto now = std::chrono::steady_clock::now();
-      if (has_theirs == greeted[p].said && now - greeted[p].at < std::chrono::milliseconds(100)) continue;
+      if (has_theirs == greeted[p].said && now - greeted[p].at < again) continue;
       m.write_host(p, Kind::hello, has_theirs, 0, fp_bytes);
       greeted[p] = {has_theirs, now};
     }
     std::unique_lock lock(m.mutex);
-    m.cv.wait_for(lock, std::chrono::milliseconds(20));
+    m.cv.wait_for(lock, std::min<std::chrono::nanoseconds>(std::chrono::milliseconds(20), again));
   }
   // Tell the peers once more that this host has theirs (they may still wait for that).
   for (std::size_t p = 0; p < n; ++p) {
