@@ -140,10 +140,11 @@ Process plant_process(std::vector<Out<FieldScene>> fields, std::vector<Out<Joint
 constexpr int kWindowW = 48, kWindowH = 60;
 // A board's T800 reads each pixel of its window from the memory board, thresholds it and
 // adds it to three moment sums: 56 instructions a pixel, so that a window of the paper's
-// 3000 pixels takes about one field time (16.8 ms at 10 MIPS; this board's 2880, 16.1 ms). That is what §4.1's limit and
-// Figure 5 say: a board's result must reach its neighbour before the next field is in,
-// and the delay from exposure to measurement is 1/30 s (a field's read-out, then its
-// window). Measured: 33 ms, the summary's timing.vision_delay_p50_ms.
+// 3000 pixels takes about one field time (16.8 ms at 10 MIPS; this board's 2880, 16.1 ms).
+// That is what §4.1's limit and Figure 5 say: a board's result must reach its neighbour
+// before the next field is in, and the delay from exposure to measurement is 1/30 s (a
+// field's read-out, then its window). Measured: 33 ms, the summary's
+// timing.vision_delay_p50_ms.
 constexpr double kOpsPerPixel = 56;
 
 /// One CYCLOPS memory board and its T800: finds the ball in every other field (§4.1).
@@ -186,9 +187,10 @@ Process pixel_processor(In<FieldScene> field, In<ImageCentroid> hint_in, Out<Ima
       co_await csp::compute(csp::ops(kOpsPerPixel * out.pixels));
     } else {
       // Lost: search the whole field on a grid of every eighth pixel of every fourth line
-      // (the ball's image is about 18 pixels wide and 9 lines tall, so samples fall on it): 4096 pixels, 23 ms, done before this board's next field, 33 ms
-      // later. That is the cost charged; the ball itself is found over the whole field
-      // (the grid's detection idealised: it cannot miss an image this size).
+      // (the ball's image is about 18 pixels wide and 9 lines tall, so samples fall on
+      // it): 4096 pixels, 23 ms, done before this board's next field, 33 ms later. That is
+      // the cost charged; the ball itself is found over the whole field (the grid's
+      // detection idealised: it cannot miss an image this size).
       const cv::Mat f = cam.render_field(to_vec(scene->ball), radius, noise_seed(scene->field), to_vec(scene->ball_v));
       c = sim::windowed_centroid(f, {0, 0}, threshold);
       out.pixels = static_cast<std::uint32_t>(f.total() / 32);
@@ -490,12 +492,11 @@ void register_juggler(topology::Registry& r) {
   r.add({"pixel_processor", "a CYCLOPS memory board: windowed first-moment centroid of every other field",
          {{"field", true, field}, {"hint_in", true, centroid}, {"hint_out", false, centroid}, {"centroid", false, centroid}},
          [=](Context& c) {
-           sim::Camera(run_of(c)->scenario.plant.cameras.at(static_cast<std::size_t>(c.integer("camera", 0)))).prepare();
+           const auto camera = static_cast<std::uint32_t>(c.integer("camera", 0));
+           const sim::Camera cam(run_of(c)->scenario.plant.cameras.at(camera));
+           cam.prepare();
            return pixel_processor(c.in<FieldScene>("field"), c.in<ImageCentroid>("hint_in"), c.out<ImageCentroid>("hint_out"),
-                                  c.out<ImageCentroid>("centroid"), static_cast<std::uint32_t>(c.integer("camera", 0)),
-                                  c.number("threshold", sim::Camera(run_of(c)->scenario.plant.cameras.at(
-                                                             static_cast<std::size_t>(c.integer("camera", 0)))).threshold()),
-                                  run_of(c));
+                                  c.out<ImageCentroid>("centroid"), camera, c.number("threshold", cam.threshold()), run_of(c));
          },
          {ParamDecl::integer("camera", 0, 1), ParamDecl::number("threshold", 1, 254)}});
   r.add({"triangulator", "stereo triangulation (13) of each field's pair of centroids",
