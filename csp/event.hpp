@@ -23,6 +23,11 @@ class Kernel;
 namespace detail {
 [[noreturn]] void broken_invariant(const char* file, int line, const char* what);
 }
+class Event;
+namespace detail {
+// The same, naming the event (its type, when it is due and when it was asked for again).
+[[noreturn]] void event_scheduled_twice(const char* file, int line, const Event& e, Time again);
+}
 
 /// Something that happens at a time: a wake-up, the end of a compute, a link delivery.
 class Event {
@@ -48,7 +53,7 @@ class EventQueue {
   EventQueue() { near_.resize(2 * kNear); }
 
   void push(Event* e, Time at) {
-    if (e->scheduled()) [[unlikely]] detail::broken_invariant(__FILE__, __LINE__, "event scheduled twice");
+    if (e->scheduled()) [[unlikely]] detail::event_scheduled_twice(__FILE__, __LINE__, *e, at);
     e->at_ = at;
     const Entry x{at, next_seq_++, e};
     if (far_.empty() || before(x, far_.front())) {

@@ -24,6 +24,15 @@ void broken_invariant(const char* file, int line, const char* what) {
   std::abort();
 }
 
+void event_scheduled_twice(const char* file, int line, const Event& e, Time again) {
+  int status = 0;
+  char* name = abi::__cxa_demangle(typeid(e).name(), nullptr, nullptr, &status);
+  const std::string what = fmt::format("event scheduled twice: {} due at {} ns, scheduled again for {} ns",
+                                       status == 0 && name ? name : typeid(e).name(), e.at(), again);
+  std::free(name);
+  broken_invariant(file, line, what.c_str());
+}
+
 bool current_exception_is_poisoned() noexcept {
   const std::type_info* t = abi::__cxa_current_exception_type();
   return t != nullptr && *t == typeid(Poisoned);

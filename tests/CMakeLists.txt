@@ -1,6 +1,25 @@
 # One doctest binary per library; ctest runs each test case on its own (doctest_discover_tests).
 include(doctest)
 
+# How the suite shares the cores (issue 12): tools/dev runs ctest with three tests per core,
+# most of them waiting on a clock, a socket or a child, in three classes:
+#  - juggling on the wall clock (the juggler on three hosts, or on a thread per
+#    processor, judged by its drops, apexes or leases): alone (RUN_SERIAL), at normal
+#    priority. The three-host juggler takes 0.8 of a core, and anything beside it makes
+#    it late: a second juggler (23-37 ms, lateness p50; 0.9 s when the second is at nice
+#    5), or two loops starting `patchpanel topo` again and again even at nice 19 (26 ms
+#    and a drop: process start-up is page faults, dear on this guest, whatever the
+#    priority). Only two busy loops at nice 19 left it alone (p99 5.0 ms; alone 5.4 ms).
+#    These tests are about 75 s of the suite, one after another; with the secured starts
+#    below, 95 s.
+#  - real time: a start barrier, a handshake, a clean stop, a clock offset from the
+#    fastest of 16 round trips: nice 5;
+#  - background: it only computes: nice 19, taking what the others leave.
+# Doctest binaries get theirs as the command's prefix (CROSSCOMPILING_EMULATOR, which
+# doctest_discover_tests puts before every test it finds).
+set(background nice -n 19)
+set(real_time nice -n 5)
+
 add_executable(csp_tests
   main.cpp
   csp/channel_test.cpp
@@ -19,18 +38,19 @@ add_executable(csp_tests
   csp/threads_test.cpp
   csp/misuse_test.cpp)
 target_link_libraries(csp_tests PRIVATE csp doctest::doctest)
+set_target_properties(csp_tests PROPERTIES CROSSCOMPILING_EMULATOR "${background}")
 doctest_discover_tests(csp_tests TEST_PREFIX "csp/")
 
 # The command line, as a user runs it.
 add_test(NAME "tools/commstime runs and writes a valid Chrome trace"
-  COMMAND sh -c "$<TARGET_FILE:patchpanel> commstime --loops 1000 --trace commstime.trace.json && python3 -m json.tool commstime.trace.json > /dev/null")
+  COMMAND ${background} sh -c "$<TARGET_FILE:patchpanel> commstime --loops 1000 --trace commstime.trace.json && python3 -m json.tool commstime.trace.json > /dev/null")
 add_test(NAME "tools/a bad option is one line on stderr and exit status 2"
-  COMMAND sh -c "out=$($<TARGET_FILE:patchpanel> commstime --loops 0 2>&1); st=$?; echo \"$out\"; [ $st -eq 2 ] && [ $(echo \"$out\" | wc -l) -eq 1 ]")
-add_test(NAME "tools/the README example runs" COMMAND $<TARGET_FILE:example>)
+  COMMAND ${background} sh -c "out=$($<TARGET_FILE:patchpanel> commstime --loops 0 2>&1); st=$?; echo \"$out\"; [ $st -eq 2 ] && [ $(echo \"$out\" | wc -l) -eq 1 ]")
+add_test(NAME "tools/the README example runs" COMMAND ${background} $<TARGET_FILE:example>)
 add_test(NAME "tools/the Figure 2 picture is a PNG of three 420-pixel panels"
-  COMMAND sh -c "$<TARGET_FILE:patchpanel> run ${PROJECT_SOURCE_DIR}/topology/yale_juggler.toml --duration 2 --quiet --figure fig2.png && python3 -c \"import struct; b = open('fig2.png', 'rb').read(); assert b[:8] == bytes([137, 80, 78, 71, 13, 10, 26, 10]) and b[12:16] == b'IHDR', 'not a PNG'; w, h = struct.unpack('>II', b[16:24]); assert (w, h) == (1460, 520), (w, h)\"")
+  COMMAND ${background} sh -c "$<TARGET_FILE:patchpanel> run ${PROJECT_SOURCE_DIR}/topology/yale_juggler.toml --duration 2 --quiet --figure fig2.png && python3 -c \"import struct; b = open('fig2.png', 'rb').read(); assert b[:8] == bytes([137, 80, 78, 71, 13, 10, 26, 10]) and b[12:16] == b'IHDR', 'not a PNG'; w, h = struct.unpack('>II', b[16:24]); assert (w, h) == (1460, 520), (w, h)\"")
 add_test(NAME "tools/a trace of a run on several threads is refused in one line, exit status 2"
-  COMMAND sh -c "out=$($<TARGET_FILE:patchpanel> run ${PROJECT_SOURCE_DIR}/topology/yale_juggler.toml --clock realtime --threads 0 --trace t.json --duration 1 2>&1); st=$?; echo \"$out\"; [ $st -eq 2 ] && [ $(echo \"$out\" | wc -l) -eq 1 ]")
+  COMMAND ${background} sh -c "out=$($<TARGET_FILE:patchpanel> run ${PROJECT_SOURCE_DIR}/topology/yale_juggler.toml --clock realtime --threads 0 --trace t.json --duration 1 2>&1); st=$?; echo \"$out\"; [ $st -eq 2 ] && [ $(echo \"$out\" | wc -l) -eq 1 ]")
 
 add_executable(sim_tests
   main.cpp
@@ -42,26 +62,33 @@ add_executable(sim_tests
   sim/actuator_test.cpp
   sim/calibration_test.cpp)
 target_link_libraries(sim_tests PRIVATE sim doctest::doctest)
+set_target_properties(sim_tests PROPERTIES CROSSCOMPILING_EMULATOR "${background}")
 doctest_discover_tests(sim_tests TEST_PREFIX "sim/")
 
 add_executable(topology_tests main.cpp topology/topology_test.cpp topology/link_model_test.cpp topology/settings_test.cpp topology/text_test.cpp)
 target_link_libraries(topology_tests PRIVATE topology doctest::doctest)
+set_target_properties(topology_tests PROPERTIES CROSSCOMPILING_EMULATOR "${background}")
 doctest_discover_tests(topology_tests TEST_PREFIX "topology/")
 
 add_executable(tools_tests main.cpp tools/bisect_test.cpp ${PROJECT_SOURCE_DIR}/tools/bisect.cpp)
 target_include_directories(tools_tests PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(tools_tests PRIVATE doctest::doctest)
+set_target_properties(tools_tests PROPERTIES CROSSCOMPILING_EMULATOR "${background}")
 doctest_discover_tests(tools_tests TEST_PREFIX "tools/")
 
 add_executable(nodes_tests main.cpp nodes/algorithms_test.cpp nodes/processes_test.cpp nodes/juggler_test.cpp)
 target_link_libraries(nodes_tests PRIVATE nodes doctest::doctest)
 target_compile_definitions(nodes_tests PRIVATE PATCHPANEL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-# RUN_SERIAL: the wall-clock juggling test must not share the cores with another test.
-doctest_discover_tests(nodes_tests TEST_PREFIX "nodes/" PROPERTIES RUN_SERIAL TRUE)
+set_target_properties(nodes_tests PROPERTIES CROSSCOMPILING_EMULATOR "${background}")
+doctest_discover_tests(nodes_tests TEST_PREFIX "nodes/")
+add_executable(nodes_wall_clock_tests main.cpp nodes/wall_clock_test.cpp)
+target_link_libraries(nodes_wall_clock_tests PRIVATE nodes doctest::doctest)
+target_compile_definitions(nodes_wall_clock_tests PRIVATE PATCHPANEL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+doctest_discover_tests(nodes_wall_clock_tests TEST_PREFIX "nodes/" PROPERTIES RUN_SERIAL TRUE)
 add_test(NAME "tools/SIGINT stops a real-time run cleanly: actuators torque-off, summary written"
-  COMMAND sh -c "rm -f sigint.json; $<TARGET_FILE:patchpanel> run ${PROJECT_SOURCE_DIR}/topology/yale_juggler.toml --clock realtime --duration 60 --quiet --summary-json sigint.json & pid=$!; sleep 3; kill -INT $pid; wait $pid; st=$?; [ $st -eq 0 ] && grep -q '\"interrupted\": true' sigint.json && grep -q '\"actuators_torque_off\": 3' sigint.json")
+  COMMAND ${real_time} sh -c "rm -f sigint.json; $<TARGET_FILE:patchpanel> run ${PROJECT_SOURCE_DIR}/topology/yale_juggler.toml --clock realtime --duration 60 --quiet --summary-json sigint.json & pid=$!; sleep 3; kill -INT $pid; wait $pid; st=$?; [ $st -eq 0 ] && grep -q '\"interrupted\": true' sigint.json && grep -q '\"actuators_torque_off\": 3' sigint.json")
 add_test(NAME "tools/SIGTERM stops a real-time run on a thread per processor: actuators torque-off"
-  COMMAND sh -c "rm -f sigterm.json; $<TARGET_FILE:patchpanel> run ${PROJECT_SOURCE_DIR}/topology/yale_juggler.toml --clock realtime --threads 0 --duration 60 --quiet --summary-json sigterm.json & pid=$!; sleep 3; kill -TERM $pid; wait $pid; st=$?; [ $st -eq 0 ] && grep -q '\"threads\": 13' sigterm.json && grep -q '\"actuators_torque_off\": 3' sigterm.json")
+  COMMAND ${real_time} sh -c "rm -f sigterm.json; $<TARGET_FILE:patchpanel> run ${PROJECT_SOURCE_DIR}/topology/yale_juggler.toml --clock realtime --threads 0 --duration 60 --quiet --summary-json sigterm.json & pid=$!; sleep 3; kill -TERM $pid; wait $pid; st=$?; [ $st -eq 0 ] && grep -q '\"threads\": 13' sigterm.json && grep -q '\"actuators_torque_off\": 3' sigterm.json")
 
 # The command line refuses bad input up front in one line (issue 10). Each runs
 # patchpanel as a subprocess, every command under a timeout, the test under ctest's.
@@ -84,7 +111,7 @@ foreach(c IN LISTS patchpanel_cases)
   list(GET parts 0 id)
   list(GET parts 1 sentence)
   add_test(NAME "tools/${sentence}"
-    COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/patchpanel_test.py ${id} $<TARGET_FILE:patchpanel> ${PROJECT_SOURCE_DIR}
+    COMMAND ${background} python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/patchpanel_test.py ${id} $<TARGET_FILE:patchpanel> ${PROJECT_SOURCE_DIR}
             ${CMAKE_CURRENT_BINARY_DIR}/patchpanel_${id})
   set_tests_properties("tools/${sentence}" PROPERTIES TIMEOUT 120)
 endforeach()
@@ -101,30 +128,31 @@ foreach(c IN LISTS sweep_cases)
   string(REPLACE ":" ";" parts "${c}")
   list(GET parts 0 id)
   list(GET parts 1 sentence)
-  add_test(NAME "tools/${sentence}" COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/sweep_test.py ${id} $<TARGET_FILE:patchpanel> ${PROJECT_SOURCE_DIR})
+  add_test(NAME "tools/${sentence}" COMMAND ${background} python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/sweep_test.py ${id} $<TARGET_FILE:patchpanel> ${PROJECT_SOURCE_DIR})
   set_tests_properties("tools/${sentence}" PROPERTIES TIMEOUT 180)
 endforeach()
 
 # `patchpanel calibrate` and `run --calibration` (issue 13).
 foreach(c round_trip bad_input)
-  add_test(NAME "tools/calibrate ${c}" COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/calibrate_test.py ${c} $<TARGET_FILE:patchpanel> ${PROJECT_SOURCE_DIR})
+  add_test(NAME "tools/calibrate ${c}" COMMAND ${background} python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/calibrate_test.py ${c} $<TARGET_FILE:patchpanel> ${PROJECT_SOURCE_DIR})
   set_tests_properties("tools/calibrate ${c}" PROPERTIES TIMEOUT 180)
 endforeach()
 
 # Broken topology files, each refused with its one line (tests/topology/broken/EXPECTED),
 # and mutations of the Figure 4 file: patchpanel as a subprocess, as above.
 add_test(NAME "topology/every broken file of the corpus gives its one line, from topo and from run"
-  COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/topology/corpus_test.py $<TARGET_FILE:patchpanel> ${CMAKE_CURRENT_SOURCE_DIR}/topology/broken)
+  COMMAND ${background} python3 ${CMAKE_CURRENT_SOURCE_DIR}/topology/corpus_test.py $<TARGET_FILE:patchpanel> ${CMAKE_CURRENT_SOURCE_DIR}/topology/broken)
 add_test(NAME "topology/every invalid mutation of yale_juggler.toml is refused in one line naming the file"
-  COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/topology/mutation_test.py $<TARGET_FILE:patchpanel>
+  COMMAND ${background} python3 ${CMAKE_CURRENT_SOURCE_DIR}/topology/mutation_test.py $<TARGET_FILE:patchpanel>
           ${PROJECT_SOURCE_DIR}/topology/yale_juggler.toml ${CMAKE_CURRENT_BINARY_DIR}/mutations)
 add_test(NAME "topology/the three-host juggler file is the Figure 4 file on three hosts, and topo accepts it"
-  COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/topology/hosts_file_test.py $<TARGET_FILE:patchpanel> ${PROJECT_SOURCE_DIR}/topology)
+  COMMAND ${background} python3 ${CMAKE_CURRENT_SOURCE_DIR}/topology/hosts_file_test.py $<TARGET_FILE:patchpanel> ${PROJECT_SOURCE_DIR}/topology)
 set_tests_properties("topology/every broken file of the corpus gives its one line, from topo and from run"
   "topology/every invalid mutation of yale_juggler.toml is refused in one line naming the file" PROPERTIES TIMEOUT 120)
 
 # Channels between OS processes over Cyclone DDS (issue 11), when it was built: loopback
-# only, each case in a domain of its own; RESOURCE_LOCK keeps them off each other's ports.
+# only, each case in a domain of its own (dds_tests 201-208, distributed 71-79, security
+# 61-67), so that they run beside each other.
 if(TARGET csp_dds)
   add_executable(dds_peer dds/peer.cpp)
   target_link_libraries(dds_peer PRIVATE csp_dds)
@@ -132,18 +160,36 @@ if(TARGET csp_dds)
   target_link_libraries(dds_tests PRIVATE csp_dds doctest::doctest Threads::Threads)
   target_compile_definitions(dds_tests PRIVATE DDS_PEER="$<TARGET_FILE:dds_peer>")
   add_dependencies(dds_tests dds_peer)
-  doctest_discover_tests(dds_tests TEST_PREFIX "dds/" PROPERTIES RESOURCE_LOCK dds)
-  # The juggler on three hosts, as a user runs it (tests/tools/distributed_test.py).
-  foreach(c juggles pipelined kill_vision kill_control kill_plant stop_launch stop_node bad_input namespaces)
+  set_target_properties(dds_tests PROPERTIES CROSSCOMPILING_EMULATOR "${real_time}")
+  doctest_discover_tests(dds_tests TEST_PREFIX "dds/")
+  # The juggler on three hosts, as a user runs it (tests/tools/distributed_test.py), and
+  # secured (issue 14): each case in a domain of its own; `wire` needs root for its
+  # namespaces and tcpdump, and is skipped (77) where it cannot have them.
+  set(juggling juggles pipelined kill_vision kill_control kill_plant stop_launch stop_node namespaces)
+  foreach(c ${juggling} bad_input)
+    set(priority ${real_time})
+    if(c IN_LIST juggling)
+      set(priority "")
+    endif()
     add_test(NAME "dds/distributed ${c}"
-      COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/distributed_test.py ${c} $<TARGET_FILE:patchpanel> ${PROJECT_SOURCE_DIR})
-    set_tests_properties("dds/distributed ${c}" PROPERTIES RESOURCE_LOCK dds RUN_SERIAL TRUE TIMEOUT 180)
+      COMMAND ${priority} python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/distributed_test.py ${c} $<TARGET_FILE:patchpanel> ${PROJECT_SOURCE_DIR})
+    set_tests_properties("dds/distributed ${c}" PROPERTIES TIMEOUT 180)
+    if(c IN_LIST juggling)
+      set_tests_properties("dds/distributed ${c}" PROPERTIES RUN_SERIAL TRUE)
+    endif()
   endforeach()
-  # DDS Security (issue 14): each case in domains of its own (61 to 67); `wire` needs
-  # root for its namespaces and tcpdump, and is skipped (77) where it cannot have them.
-  foreach(c juggles other_ca denied expired bad_input wire)
+  foreach(c other_ca denied expired bad_input wire)
     add_test(NAME "dds/security ${c}"
-      COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/security_test.py ${c} $<TARGET_FILE:patchpanel> $<TARGET_FILE:dds_peer> ${PROJECT_SOURCE_DIR})
-    set_tests_properties("dds/security ${c}" PROPERTIES RESOURCE_LOCK dds RUN_SERIAL TRUE TIMEOUT 180 SKIP_RETURN_CODE 77)
+      COMMAND ${real_time} python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/security_test.py ${c} $<TARGET_FILE:patchpanel> $<TARGET_FILE:dds_peer> ${PROJECT_SOURCE_DIR})
+    set_tests_properties("dds/security ${c}" PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77)
   endforeach()
+  add_test(NAME "dds/security juggles"
+    COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/security_test.py juggles $<TARGET_FILE:patchpanel> $<TARGET_FILE:dds_peer> ${PROJECT_SOURCE_DIR})
+  set_tests_properties("dds/security juggles" PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE)
+  # Alone too: a secured start of three hosts, two of which must match while the third is
+  # refused. Beside the rest of the suite the two good ones did not match within 15 s in 2
+  # runs of 6 (alone: about 1 s).
+  set_tests_properties("dds/security other_ca" "dds/security denied" PROPERTIES RUN_SERIAL TRUE)
+  # COST: ctest starts the dearest first (a clean clone has no times of an earlier run).
+  set_tests_properties("dds/security wire" PROPERTIES COST 20)
 endif()

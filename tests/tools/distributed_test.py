@@ -8,15 +8,23 @@ in a temporary directory of its own.
 """
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 
-PATCHPANEL = SOURCE = WORK = None
+PATCHPANEL = SOURCE = WORK = HOSTS = None
 failures = []
+
+# Each case in a DDS domain of its own, so that ctest may run them beside each other (and
+# beside security_test.py's 61-67 and dds_tests' 201-208): the shipped file's domain 17
+# replaced in a copy.
+DOMAINS = {"juggles": 71, "pipelined": 72, "kill_vision": 73, "kill_control": 74, "kill_plant": 75,
+           "stop_launch": 76, "stop_node": 77, "bad_input": 78, "namespaces": 79}
 
 
 def fail(msg):
@@ -24,7 +32,20 @@ def fail(msg):
 
 
 def hosts_file():
-    return os.path.join(SOURCE, "topology", "yale_juggler_hosts.toml")
+    """The three-host juggler file in this case's domain (a copy in WORK; pgrep finds this
+    case's nodes by its path)."""
+    return HOSTS
+
+
+def copy_hosts_file(domain):
+    with open(os.path.join(SOURCE, "topology", "yale_juggler_hosts.toml")) as f:
+        text = f.read()
+    text, n = re.subn(r"(?m)^domain = 17$", f"domain = {domain}", text)
+    assert n == 1, "yale_juggler_hosts.toml: no 'domain = 17' line"
+    path = os.path.join(WORK, "yale_juggler_hosts.toml")
+    with open(path, "w") as f:
+        f.write(text)
+    return path
 
 
 def run(args, timeout=60, **kw):
@@ -113,13 +134,52 @@ def case_pipelined():
         fail(f"pipelined across hosts: {rate:.1f} estimates per second (60 expected)")
 
 
+class Progress:
+    """Reads a run's stderr as it comes (so that the pipe never fills): `wait(n)` returns
+    once its progress line says n seconds of the run have passed (`t = n / ...`), every host
+    having started; `text()` is all of it once the process has ended."""
+
+    def __init__(self, p):
+        self.lines, self.seconds, self.cv = [], -1, threading.Condition()
+        self.thread = threading.Thread(target=self._read, args=(p.stderr,), daemon=True)
+        self.thread.start()
+
+    def _read(self, f):
+        for raw in f:
+            line = raw.decode("utf-8", "replace")
+            m = re.match(r"t = (\d+) / ", line)
+            with self.cv:
+                self.lines.append(line)
+                if m:
+                    self.seconds = int(m.group(1))
+                self.cv.notify_all()
+        with self.cv:
+            self.seconds = float("inf")  # ended
+            self.cv.notify_all()
+
+    def wait(self, n, timeout=30):
+        with self.cv:
+            self.cv.wait_for(lambda: self.seconds >= n, timeout)
+            return n <= self.seconds < float("inf")
+
+    def text(self):
+        self.thread.join(10)
+        with self.cv:
+            return "".join(self.lines)
+
+
 def kill_mid_run(victim, survivors):
-    """launch, kill -9 one host 4 s in (2 s after the start): every survivor writes its summary with the lost
-    host, the arm's actuators go torque-off within the lease + 20 ms, launch exits 3."""
+    """launch, kill -9 one host a second into the run: every survivor writes its summary
+    with the lost host, the arm's actuators go torque-off within the lease + 20 ms, launch
+    exits 3."""
     out = os.path.join(WORK, f"kill-{victim}.json")
     p = subprocess.Popen([PATCHPANEL, "launch", hosts_file(), "--duration", "60", "--summary-json", out],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    time.sleep(4)
+    progress = Progress(p)
+    if not progress.wait(1):
+        p.kill()
+        p.wait()
+        return fail(f"launch: no second of the run within 30 s: {progress.text()!r}")
     pid = node_pid(victim)
     if pid is None:
         p.kill()
@@ -127,11 +187,11 @@ def kill_mid_run(victim, survivors):
     killed_ns = time.time_ns()
     os.kill(pid, signal.SIGKILL)
     try:
-        so, se = p.communicate(timeout=30)
+        p.wait(timeout=30)
     except subprocess.TimeoutExpired:
         p.kill()
         return fail(f"launch still running 30 s after host {victim} was killed")
-    se = se.decode()
+    se = progress.text()
     if p.returncode != 3 or f"lost host '{victim}'" not in se:
         fail(f"launch after kill -9 of {victim}: exit {p.returncode}, stderr {se!r}; expected exit 3 naming it")
     d = load(out)
@@ -218,17 +278,21 @@ def case_bad_input():
 def case_stop_launch():
     """Ctrl-C to launch stops every host cleanly: actuators torque-off, summaries, exit 0."""
     out = os.path.join(WORK, "stop.json")
-    p = subprocess.Popen([PATCHPANEL, "launch", hosts_file(), "--duration", "60", "--quiet", "--summary-json", out],
+    p = subprocess.Popen([PATCHPANEL, "launch", hosts_file(), "--duration", "60", "--summary-json", out],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    time.sleep(4)
+    progress = Progress(p)
+    if not progress.wait(1):
+        p.kill()
+        p.wait()
+        return fail(f"launch: no second of the run within 30 s: {progress.text()!r}")
     p.send_signal(signal.SIGINT)
     try:
-        so, se = p.communicate(timeout=30)
+        p.wait(timeout=30)
     except subprocess.TimeoutExpired:
         p.kill()
         return fail("launch still running 30 s after SIGINT")
     if p.returncode != 0:
-        return fail(f"launch after SIGINT: exit {p.returncode}, stderr {se.decode()!r}")
+        return fail(f"launch after SIGINT: exit {p.returncode}, stderr {progress.text()!r}")
     d = load(out)
     if not d.get("interrupted") or d.get("actuators_torque_off") != 3 or sorted(d.get("hosts", {})) != ["arm", "control", "vision"]:
         fail(f"after SIGINT: interrupted {d.get('interrupted')}, actuators torque-off {d.get('actuators_torque_off')}, "
@@ -238,20 +302,30 @@ def case_stop_launch():
 def case_stop_node():
     """SIGTERM to one node (not launch) stops every host: each writes its record, exit 0."""
     f = hosts_file()
-    procs = {h: subprocess.Popen([PATCHPANEL, "node", f, "--host", h, "--duration", "60", "--quiet",
+    # The arm's node (the plant's) shows the run's progress; the others are quiet.
+    procs = {h: subprocess.Popen([PATCHPANEL, "node", f, "--host", h, "--duration", "60", *(["--quiet"] if h != "arm" else []),
                                   "--record", os.path.join(WORK, h + ".json")],
                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE) for h in ("vision", "control", "arm")}
-    time.sleep(4)
+    progress = Progress(procs["arm"])
+    if not progress.wait(1):
+        for p in procs.values():
+            p.kill()
+            p.wait()
+        return fail(f"node arm: no second of the run within 30 s: {progress.text()!r}")
     procs["vision"].send_signal(signal.SIGTERM)
     for h, p in procs.items():
         try:
-            so, se = p.communicate(timeout=30)
+            if h == "arm":  # its stderr is Progress's
+                p.wait(timeout=30)
+                se = progress.text()
+            else:
+                se = p.communicate(timeout=30)[1].decode()
         except subprocess.TimeoutExpired:
             p.kill()
             fail(f"node {h} still running 30 s after SIGTERM to vision")
             continue
         if p.returncode != 0:
-            fail(f"node {h}: exit {p.returncode}, stderr {se.decode()!r}")
+            fail(f"node {h}: exit {p.returncode}, stderr {se!r}")
     recs = [os.path.join(WORK, h + ".json") for h in ("vision", "control", "arm")]
     out = os.path.join(WORK, "merged.json")
     st, _, se = run([PATCHPANEL, "merge", *recs, "--summary-json", out])
@@ -310,7 +384,7 @@ def case_namespaces():
                 return fail(f"namespace {spaces[h]} has a default route: {routes!r}")
         address_args = [a for h in hosts for a in ("--address", f"{h}={addr[h]}")]
         procs = {h: subprocess.Popen(["ip", "netns", "exec", spaces[h], PATCHPANEL, "node", hosts_file(), "--host", h,
-                                      "--duration", "10", "--quiet", "--record", os.path.join(WORK, h + ".json"),
+                                      "--duration", "5", "--quiet", "--record", os.path.join(WORK, h + ".json"),
                                       *address_args], stdout=subprocess.PIPE, stderr=subprocess.PIPE) for h in hosts}
         for h, p in procs.items():
             try:
@@ -328,8 +402,8 @@ def case_namespaces():
         if st != 0:
             return fail(f"merge: exit {st}: {se.strip()}")
         d = load(out)
-        if d.get("drops") != 0 or d.get("impacts", 0) < 8:
-            fail(f"across namespaces: {d.get('impacts')} impacts, {d.get('drops')} drops in 10 s")
+        if d.get("drops") != 0 or d.get("impacts", 0) < 5:  # about 0.7 s apart
+            fail(f"across namespaces: {d.get('impacts')} impacts, {d.get('drops')} drops in 5 s")
         crossings = [t for h in d.get("hosts", {}).values() for t in h.get("transport", [])]
         if not crossings or any(t["messages"] == 0 for t in crossings):
             fail(f"across namespaces: transport {crossings}")
@@ -339,10 +413,11 @@ def case_namespaces():
 
 
 def main():
-    global PATCHPANEL, SOURCE, WORK
+    global PATCHPANEL, SOURCE, WORK, HOSTS
     case, PATCHPANEL, SOURCE = sys.argv[1], sys.argv[2], sys.argv[3]
     WORK = tempfile.mkdtemp(prefix=f"pp-{case}-")
     try:
+        HOSTS = copy_hosts_file(DOMAINS[case])
         globals()["case_" + case]()
     finally:
         shutil.rmtree(WORK, ignore_errors=True)

@@ -16,6 +16,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 
 PATCHPANEL = PEER = SOURCE = WORK = None
 SKIP = 77
@@ -94,13 +95,21 @@ def case_juggles():
     if not certs(topology, secrets):
         return
     out = os.path.join(WORK, "sec.json")
-    st, _, se = run([PATCHPANEL, "launch", topology, "--duration", "20", "--summary-json", out, "--quiet"], timeout=90)
-    if st != 0:
-        return fail(f"secured launch: exit {st}: {se.strip()}")
-    with open(out) as f:
-        d = json.load(f)
-    if d.get("drops") != 0 or d.get("impacts", 0) < 20:
-        fail(f"secured launch: {d.get('impacts')} impacts, {d.get('drops')} drops in 20 s (unsecured: 29, 0)")
+    # As distributed_test.py's juggles: on a shared 2-core machine one late estimate can
+    # spoil a 20 s run, so a run that drops is run once more, and said, before it fails.
+    for attempt in (1, 2):
+        st, _, se = run([PATCHPANEL, "launch", topology, "--duration", "20", "--summary-json", out, "--quiet"], timeout=90)
+        if st != 0:
+            return fail(f"secured launch: exit {st}: {se.strip()}")
+        with open(out) as f:
+            d = json.load(f)
+        if d.get("drops") == 0 and d.get("impacts", 0) >= 20:
+            break
+        wrong = f"secured launch: {d.get('impacts')} impacts, {d.get('drops')} drops in 20 s (unsecured: 29, 0)"
+        lateness = d.get("timing", {}).get("feedback_loop_lateness_p99_us")
+        print(f"attempt {attempt}: {wrong} (the 1 kHz loop's lateness p99: {lateness} us)", file=sys.stderr)
+        if attempt == 2:
+            fail(wrong)
     crossings = [t for h in d.get("hosts", {}).values() for t in h.get("transport", [])]
     if len(crossings) != 14 or any(t["messages"] == 0 for t in crossings):
         fail(f"secured launch: crossings {crossings}")
@@ -108,16 +117,25 @@ def case_juggles():
 
 def case_other_ca():
     """Test 2: a host whose certificate comes from another CA (or that has none) is not
-    matched: the others refuse it in one line and their start barrier names it."""
-    topology = hosts_file(62)
-    ours, theirs = os.path.join(WORK, "ours"), os.path.join(WORK, "theirs")
-    if not (certs(topology, ours) and certs(topology, theirs)):
-        return
-    for arm in (theirs, None):
-        got = nodes(topology, {"vision": ours, "control": ours, "arm": arm})
-        what = "another CA" if arm else "no security"
+    matched: the others refuse it in one line and their start barrier names it. The two
+    cases at once, each in a domain of its own."""
+    setups = {}
+    for what, domain in (("another CA", 62), ("no security", 68)):
+        topology = hosts_file(domain, lease_ms=1000)  # (a lease is not what this tests)
+        ours, theirs = os.path.join(WORK, f"ours{domain}"), os.path.join(WORK, f"theirs{domain}")
+        if not certs(topology, ours) or (what == "another CA" and not certs(topology, theirs)):
+            return
+        setups[what] = (topology, {"vision": ours, "control": ours, "arm": theirs if what == "another CA" else None})
+    got = {}
+    threads = [threading.Thread(target=lambda w=w, a=a: got.__setitem__(w, nodes(*a))) for w, a in setups.items()]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for what, g in got.items():
+        arm = what == "another CA"
         for h in ("vision", "control"):
-            st, lines = got[h]
+            st, lines = g[h]
             if st != 2 or lines[-1:] != [f"patchpanel: host 'arm' not seen within 8 s (from host '{h}')"]:
                 fail(f"arm with {what}: {h}: exit {st}, stderr {lines}")
             refused = [l for l in lines if "refused" in l]
@@ -127,7 +145,7 @@ def case_other_ca():
                 fail(f"arm with {what}: {h}: not one line refusing arm: {lines}")
             if len(lines) != (2 if arm else 1):
                 fail(f"arm with {what}: {h}: more than its lines: {lines}")
-        st, lines = got["arm"]
+        st, lines = g["arm"]
         if st != 2 or lines[-1:] != ["patchpanel: hosts 'vision', 'control' not seen within 8 s (from host 'arm')"]:
             fail(f"arm with {what}: arm: exit {st}, stderr {lines}")
 
@@ -144,7 +162,7 @@ def sign(document, ca_dir, out):
 def case_denied():
     """Test 3: a host whose permissions lack its stream to another cannot publish on it:
     refused in one line; the reader's host never sees it (its barrier names it)."""
-    topology = hosts_file(63)
+    topology = hosts_file(63, lease_ms=1000)  # (as in other_ca)
     secrets = os.path.join(WORK, "secrets")
     if not certs(topology, secrets, "--key", "rsa"):  # RSA here: vision and control match each other
         return
@@ -304,7 +322,7 @@ def case_wire():
         except (RuntimeError, OSError) as e:
             print(f"SKIP: cannot make network namespaces here: {e}")
             return SKIP
-        topology = hosts_file(66, rename={"vision": "writer", "control": "reader"})
+        topology = hosts_file(66, rename={"vision": "writer", "control": "reader"}, lease_ms=1000)  # (as in other_ca)
         secrets = os.path.join(WORK, "secrets")
         if not certs(topology, secrets):
             return
