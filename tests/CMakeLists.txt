@@ -151,7 +151,7 @@ set_tests_properties("topology/every broken file of the corpus gives its one lin
   "topology/every invalid mutation of yale_juggler.toml is refused in one line naming the file" PROPERTIES TIMEOUT 120)
 
 # Channels between OS processes over Cyclone DDS (issue 11), when it was built: loopback
-# only, each case in a domain of its own (dds_tests 201-208, distributed 71-79, security
+# only, each case in a domain of its own (dds_tests 201-209, distributed 71-79, security
 # 61-67), so that they run beside each other.
 if(TARGET csp_dds)
   add_executable(dds_peer dds/peer.cpp)

@@ -82,6 +82,9 @@ struct Crossing final : Remote {
   std::uint32_t id;
   std::size_t peer;
   ChannelCore* channel;
+  // The next DATA (reader's host) or ACK (writer's host) frame's number: each direction
+  // numbers its frames 0, 1, 2, ... (ChannelCore's remote_seq_). Guarded by Impl::mutex.
+  std::uint64_t next_in = 0;
   Crossing(Host::Impl* h, std::uint32_t i, std::size_t p, ChannelCore* c) : host(h), id(i), peer(p), channel(c) {}
   void send(std::span<const std::uint8_t> bytes, Time modelled_ns, std::uint64_t seq) override;
   void acknowledge(Time modelled_ns, std::uint64_t seq) override;
@@ -169,6 +172,7 @@ struct Host::Impl {
                {reinterpret_cast<const std::uint8_t*>(all.data()), all.size() * sizeof(std::int64_t)});
   }
   void receive(std::size_t peer, const patchpanel_Frame& f);
+  bool in_order(Crossing& c, const patchpanel_Frame& f);
   void liveliness(std::size_t peer, const dds_liveliness_changed_status_t& st);
   std::function<void(const std::string&)>* on_stop = nullptr;
   std::function<void(const std::string&)>* on_lost = nullptr;
@@ -249,6 +253,30 @@ void Host::Impl::log(const dds_log_data_t& d) {
   if (on_refused && *on_refused) (*on_refused)(l.line);
 }
 
+// A frame numbered before the next one expected is one already delivered: handing it to
+// the channel again would schedule a synchronous channel's arrival (or acknowledgement)
+// a second time while the first is due. It is dropped, and said. A frame numbered after
+// it means one never came, which nothing here can mend: said, and the count goes on.
+// (DDS's reliability should allow neither; a vision host once aborted on an event
+// scheduled twice while leases ran out, and this is the check that would show it.)
+bool Host::Impl::in_order(Crossing& c, const patchpanel_Frame& f) {
+  const std::lock_guard lock(mutex);
+  const char* what = f.kind == static_cast<std::uint8_t>(Kind::data) ? "message" : "acknowledgement";
+  if (f.seq < c.next_in) {
+    std::fprintf(stderr, "patchpanel: host '%s': %s %llu of channel '%s' came again from host '%s'; dropped\n",
+                 config.hosts[config.self].c_str(), what, static_cast<unsigned long long>(f.seq), c.channel->name().c_str(),
+                 config.hosts[c.peer].c_str());
+    return false;
+  }
+  if (f.seq > c.next_in) {
+    std::fprintf(stderr, "patchpanel: host '%s': %s %llu of channel '%s' from host '%s' came before %llu, which never did\n",
+                 config.hosts[config.self].c_str(), what, static_cast<unsigned long long>(f.seq), c.channel->name().c_str(),
+                 config.hosts[c.peer].c_str(), static_cast<unsigned long long>(c.next_in));
+  }
+  c.next_in = f.seq + 1;
+  return true;
+}
+
 void Host::Impl::receive(std::size_t peer, const patchpanel_Frame& f) {
   const std::span<const std::uint8_t> payload(f.payload._buffer, f.payload._length);
   switch (static_cast<Kind>(f.kind)) {
@@ -258,6 +286,7 @@ void Host::Impl::receive(std::size_t peer, const patchpanel_Frame& f) {
       auto it = crossings.find(f.channel);
       if (it == crossings.end() || it->second->peer != peer) return;  // not a channel of this host's
       ChannelCore& ch = *it->second->channel;
+      if (f.kind != static_cast<std::uint8_t>(Kind::poison) && !in_order(*it->second, f)) return;
       if (f.kind == static_cast<std::uint8_t>(Kind::data)) {
         {
           const std::lock_guard lock(mutex);

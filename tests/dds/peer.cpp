@@ -9,6 +9,8 @@
 // hosts' processors: 100 writes, the writer ahead by up to the window.
 // CASE pattern writes kPattern 2,000 times, 1 ms apart (the wire test of issue 14 looks
 // for its bytes in a capture).
+// CASE repeat writes 0..9, and after each write sends its frame again, as a transport
+// delivering a sample twice would: the reader's host must drop the repeat, and say so.
 //
 // Environment: DDS_PEER_SECURITY=DIR secures both hosts with the credentials of
 // `patchpanel certs` for a file whose hosts are "writer" and "reader" (NETWORK is then
@@ -29,6 +31,7 @@
 #include <vector>
 #include <cstdio>
 #include <cstdlib>
+#include <span>
 #include <string>
 
 #include "csp/csp.hpp"
@@ -44,6 +47,9 @@ constexpr std::uint64_t kRoundTrips = 20'000;
 // The bytes "PPSECRET" as a little-endian value (the codec copies it as it is in memory).
 constexpr std::uint64_t kPattern = 0x5445524345535050;
 constexpr std::uint64_t kPatterns = 2000;
+
+// The writer's end of the crossing (case repeat sends frames through it by hand).
+csp::Remote* g_remote = nullptr;
 
 struct Result {
   std::vector<Time> round_trips;  // rtt: each write's time
@@ -81,6 +87,14 @@ Process writer(const std::string& c, csp::Out<std::uint64_t> out, Result& r) {
         co_await csp::sleep_until(co_await csp::now() + csp::milliseconds(1));
         co_await out.write(kPattern);
         ++r.count;
+      }
+    } else if (c == "repeat") {
+      for (std::uint64_t i = 0; i < 10; ++i) {
+        co_await out.write(i);
+        ++r.count;
+        // The i-th message's frame again: the same bytes (the codec copies a value as it
+        // is in memory), the same number.
+        g_remote->send(std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(&i), sizeof i), 0, i);
       }
     } else if (c == "sync") {
       co_await out.write(42);
@@ -133,7 +147,7 @@ Process reader(const std::string& c, csp::In<std::uint64_t> in, Result& r) {
         r.in_order = r.in_order && v == expected;
         ++r.count;
         if ((c == "order" && r.count == 1000) || (c == "burst" && r.count == 100'000) || (c == "pattern" && r.count == kPatterns) ||
-            (c == "rtt" && r.count == kRoundTrips) || (c == "pipe" && r.count == 100)) {
+            (c == "rtt" && r.count == kRoundTrips) || (c == "pipe" && r.count == 100) || (c == "repeat" && r.count == 10)) {
           r.done_ns = co_await csp::now();
           break;
         }
@@ -189,7 +203,8 @@ int main(int argc, char** argv) {
     csp::RealtimeClock clock(csp::microseconds(500));
     k.set_clock(&clock);
     csp::dds::Host host(cfg);
-    ch.set_remote(host.connect(1, writes ? 1 : 0, ch), k, writes);
+    g_remote = host.connect(1, writes ? 1 : 0, ch);
+    ch.set_remote(g_remote, k, writes);
     host.open();
     Result r;
     // High priority: its TIMER ticks in µs (low priority: 64 µs), for the round trips.

@@ -9,12 +9,14 @@
 #include <map>
 #include <string>
 #include <thread>
+#include <vector>
 
 namespace {
 
 struct Peer {
   int status = -1;
   std::map<std::string, std::string> out;
+  std::vector<std::string> lines;  // every line, stderr's too
   double num(const std::string& k) const {
     auto it = out.find(k);
     return it == out.end() ? -1 : std::stod(it->second);
@@ -24,7 +26,7 @@ struct Peer {
 // Runs `dds_peer CASE ROLE DOMAIN NETWORK` and reads its key=value lines.
 Peer run_peer(const std::string& c, const char* role, int domain) {
   const std::string cmd = std::string(DDS_PEER) + " " + c + " " + role + " " + std::to_string(domain) +
-                          " remote_test_" + std::to_string(getpid());
+                          " remote_test_" + std::to_string(getpid()) + " 2>&1";
   Peer p;
   FILE* f = popen(cmd.c_str(), "r");
   REQUIRE(f);
@@ -32,6 +34,7 @@ Peer run_peer(const std::string& c, const char* role, int domain) {
   while (std::fgets(line, sizeof line, f)) {
     std::string s(line);
     if (!s.empty() && s.back() == '\n') s.pop_back();
+    p.lines.push_back(s);
     if (auto eq = s.find('='); eq != std::string::npos) p.out[s.substr(0, eq)] = s.substr(eq + 1);
   }
   p.status = pclose(f);
@@ -108,6 +111,19 @@ TEST_CASE("between OS processes a pipelined link runs its writer ahead by its wi
   CHECK(w.num("done_ms") >= 11 * 30);
   CHECK(w.num("done_ms") < 3000);
   CHECK(r.num("done_ms") >= w.num("done_ms"));
+}
+
+TEST_CASE("between OS processes a message delivered twice is taken once, and the repeat said in one line") {
+  auto [w, r] = run_pair("repeat", 209);
+  CHECK(w.num("count") == 10);
+  CHECK(r.num("count") == 10);
+  CHECK(r.num("in_order") == 1);
+  CHECK(r.num("completed") == 1);
+  int said = 0;
+  for (const auto& l : r.lines) {
+    if (l.find("patchpanel: host 'reader': message ") == 0 && l.find(" of channel 'writer->reader' came again from host 'writer'; dropped") != std::string::npos) ++said;
+  }
+  CHECK(said >= 9);  // (the last may come after the reader has finished)
 }
 
 TEST_CASE("between OS processes the clocks agree within 50 us on one machine") {
