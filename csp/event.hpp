@@ -20,11 +20,9 @@
 namespace csp {
 
 class Kernel;
-namespace detail {
-[[noreturn]] void broken_invariant(const char* file, int line, const char* what);
-}
 class Event;
 namespace detail {
+[[noreturn]] void broken_invariant(const char* file, int line, const char* what);
 // The same, naming the event (its type, when it is due and when it was asked for again).
 [[noreturn]] void event_scheduled_twice(const char* file, int line, const Event& e, Time again);
 }

@@ -172,7 +172,7 @@ struct Host::Impl {
                {reinterpret_cast<const std::uint8_t*>(all.data()), all.size() * sizeof(std::int64_t)});
   }
   void receive(std::size_t peer, const patchpanel_Frame& f);
-  bool in_order(Crossing& c, const patchpanel_Frame& f);
+  bool in_order(Crossing& c, const patchpanel_Frame& f);  // under the lock
   void liveliness(std::size_t peer, const dds_liveliness_changed_status_t& st);
   std::function<void(const std::string&)>* on_stop = nullptr;
   std::function<void(const std::string&)>* on_lost = nullptr;
@@ -259,8 +259,8 @@ void Host::Impl::log(const dds_log_data_t& d) {
 // it means one never came, which nothing here can mend: said, and the count goes on.
 // (DDS's reliability should allow neither; a vision host once aborted on an event
 // scheduled twice while leases ran out, and this is the check that would show it.)
+// Under the lock.
 bool Host::Impl::in_order(Crossing& c, const patchpanel_Frame& f) {
-  const std::lock_guard lock(mutex);
   const char* what = f.kind == static_cast<std::uint8_t>(Kind::data) ? "message" : "acknowledgement";
   if (f.seq < c.next_in) {
     std::fprintf(stderr, "patchpanel: host '%s': %s %llu of channel '%s' came again from host '%s'; dropped\n",
@@ -286,10 +286,11 @@ void Host::Impl::receive(std::size_t peer, const patchpanel_Frame& f) {
       auto it = crossings.find(f.channel);
       if (it == crossings.end() || it->second->peer != peer) return;  // not a channel of this host's
       ChannelCore& ch = *it->second->channel;
-      if (f.kind != static_cast<std::uint8_t>(Kind::poison) && !in_order(*it->second, f)) return;
-      if (f.kind == static_cast<std::uint8_t>(Kind::data)) {
-        {
-          const std::lock_guard lock(mutex);
+      const bool data = f.kind == static_cast<std::uint8_t>(Kind::data);
+      if (f.kind != static_cast<std::uint8_t>(Kind::poison)) {
+        const std::lock_guard lock(mutex);
+        if (!in_order(*it->second, f)) return;
+        if (data) {
           // The peer's clock minus this one's: offsets are the leader's minus each.
           const std::int64_t skew = offsets.empty() ? 0 : offsets[config.self] - offsets[peer];
           Received& r = received[f.channel];
@@ -299,6 +300,8 @@ void Host::Impl::receive(std::size_t peer, const patchpanel_Frame& f) {
           r.modelled_ns += static_cast<double>(f.modelled_ns);
           ++r.n;
         }
+      }
+      if (data) {
         ch.remote_arrival(payload, f.modelled_ns);
       } else if (f.kind == static_cast<std::uint8_t>(Kind::ack)) {
         ch.remote_acknowledged(f.modelled_ns);

@@ -17,6 +17,8 @@ import tempfile
 import threading
 import time
 
+import hosts_file as hosts_file_copy
+
 PATCHPANEL = SOURCE = WORK = HOSTS = None
 failures = []
 
@@ -32,20 +34,9 @@ def fail(msg):
 
 
 def hosts_file():
-    """The three-host juggler file in this case's domain (a copy in WORK; pgrep finds this
-    case's nodes by its path)."""
+    """The three-host juggler file in this case's domain (a copy in WORK,
+    tests/tools/hosts_file.py; pgrep finds this case's nodes by its path)."""
     return HOSTS
-
-
-def copy_hosts_file(domain):
-    with open(os.path.join(SOURCE, "topology", "yale_juggler_hosts.toml")) as f:
-        text = f.read()
-    text, n = re.subn(r"(?m)^domain = 17$", f"domain = {domain}", text)
-    assert n == 1, "yale_juggler_hosts.toml: no 'domain = 17' line"
-    path = os.path.join(WORK, "yale_juggler_hosts.toml")
-    with open(path, "w") as f:
-        f.write(text)
-    return path
 
 
 def run(args, timeout=60, **kw):
@@ -417,7 +408,7 @@ def main():
     case, PATCHPANEL, SOURCE = sys.argv[1], sys.argv[2], sys.argv[3]
     WORK = tempfile.mkdtemp(prefix=f"pp-{case}-")
     try:
-        HOSTS = copy_hosts_file(DOMAINS[case])
+        HOSTS = hosts_file_copy.copy(SOURCE, WORK, DOMAINS[case])
         globals()["case_" + case]()
     finally:
         shutil.rmtree(WORK, ignore_errors=True)

@@ -11,12 +11,13 @@ skipped, where it is not allowed.
 """
 import json
 import os
-import re
 import shutil
 import subprocess
 import sys
 import tempfile
 import threading
+
+import hosts_file as hosts_file_copy
 
 PATCHPANEL = PEER = SOURCE = WORK = None
 SKIP = 77
@@ -37,23 +38,8 @@ def run(args, timeout=60, env=None):
 
 
 def hosts_file(domain, security_dir=None, rename=None, lease_ms=None):
-    """The three-host juggler file in `domain`, with [security] if asked, hosts renamed,
-    another lease if asked."""
-    with open(os.path.join(SOURCE, "topology", "yale_juggler_hosts.toml")) as f:
-        text = f.read()
-    text, n = re.subn(r"(?m)^domain = 17$", f"domain = {domain}", text)
-    assert n == 1, "yale_juggler_hosts.toml: no 'domain = 17' line"
-    if lease_ms:
-        text, n = re.subn(r"(?m)^lease_ms = 50$", f"lease_ms = {lease_ms}", text)
-        assert n == 1, "yale_juggler_hosts.toml: no 'lease_ms = 50' line"
-    for old, new in (rename or {}).items():
-        text = text.replace(f'"{old}"', f'"{new}"')
-    if security_dir:
-        text += f'\n[security]\ndir = "{security_dir}"\n'
-    path = os.path.join(WORK, f"hosts{domain}.toml")
-    with open(path, "w") as f:
-        f.write(text)
-    return path
+    """The three-host juggler file in `domain` (tests/tools/hosts_file.py)."""
+    return hosts_file_copy.copy(SOURCE, WORK, domain, security_dir, rename, lease_ms)
 
 
 def certs(topology, out, *extra):
