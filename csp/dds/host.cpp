@@ -180,7 +180,7 @@ struct Host::Impl {
   std::mutex refused_mutex;
   std::set<std::string> refused;  // the participants reported (their subjects), under refused_mutex
   std::string open_log;           // Cyclone's lines while open() runs, for its refusal; under refused_mutex
-  bool log_sink = false;          // Cyclone's log comes to log() (secured hosts)
+  bool log_sink = false;          // Cyclone's log comes to log() (from open() on)
   void log(const dds_log_data_t& d);
   // The entity `e`, or a refusal; one that security forbids names the permissions.
   dds_entity_t allowed(dds_entity_t e, const std::string& what, const std::string& topic, const char* verb) {
@@ -391,19 +391,27 @@ Host::Host(HostConfig c) : impl_(std::make_unique<Impl>()), config_(std::move(c)
 void Host::open() {
   Impl& m = *impl_;
   const std::size_t n = config_.hosts.size();
-  // Secured: the credentials and the plugins first, before anything of DDS exists; and
-  // Cyclone's log to log_sink() before the domain exists (it takes the sink then).
+  // Secured: the credentials and the plugins first, before anything of DDS exists.
   if (config_.security) {
     Security& s = *m.config.security;
     if (s.plugins.empty()) s.plugins = find_plugins();
     check_credentials(s);
-    dds_set_log_sink(log_sink, &m);
     dds_set_trace_sink(trace_sink, nullptr);
-    m.log_sink = true;
   }
+  // Cyclone's log to log_sink() before the domain exists (it takes the sink then): what
+  // it says while the domain and participant are made is the reason in open()'s line.
+  dds_set_log_sink(log_sink, &m);
+  m.log_sink = true;
   const std::string xml = cyclone_config(config_);
-  m.domain = check(dds_create_domain(static_cast<dds_domainid_t>(config_.domain), xml.c_str()),
-                   fmt::format("creating domain {} on {}", config_.domain, config_.addresses[config_.self]));
+  const dds_entity_t domain = dds_create_domain(static_cast<dds_domainid_t>(config_.domain), xml.c_str());
+  if (domain < 0) {
+    // Most often a port another program holds (a domain above 101 has its ports in
+    // Linux's ephemeral range), or an address that is not this machine's.
+    const std::lock_guard lock(m.refused_mutex);
+    throw std::runtime_error(fmt::format("Cyclone DDS: creating domain {} on {}: {}", config_.domain, config_.addresses[config_.self],
+                                         m.open_log.empty() ? dds_strretcode(-domain) : m.open_log));
+  }
+  m.domain = domain;
   dds_qos_t* pqos = nullptr;
   if (m.config.security) {
     const Security& s = *m.config.security;
@@ -413,12 +421,11 @@ void Host::open() {
   m.participant = dds_create_participant(static_cast<dds_domainid_t>(config_.domain), pqos, nullptr);
   if (pqos) dds_delete_qos(pqos);
   // Never an unsecured participant in place of a secured one: a refusal ends the host.
-  if (m.participant < 0 && m.config.security) {
+  if (m.participant < 0) {
     const std::lock_guard lock(m.refused_mutex);
-    throw std::runtime_error(fmt::format("Cyclone DDS: creating the secured participant: {}",
+    throw std::runtime_error(fmt::format("Cyclone DDS: creating the {}participant: {}", m.config.security ? "secured " : "",
                                          m.open_log.empty() ? dds_strretcode(-m.participant) : m.open_log));
   }
-  check(m.participant, "creating the participant");
   const std::unique_ptr<dds_qos_t, void (*)(dds_qos_t*)> qos_owner(dds_create_qos(), dds_delete_qos);
   dds_qos_t* qos = qos_owner.get();
   dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_SECS(10));

@@ -47,6 +47,12 @@ std::pair<Peer, Peer> run_pair(const std::string& c, int domain) {
   std::thread tr([&] { r = run_peer(c, "r", domain); });
   tw.join();
   tr.join();
+  auto said = [](const Peer& p) {
+    std::string s;
+    for (const auto& l : p.lines) s += l + "\n";
+    return s;
+  };
+  INFO("writer said:\n", said(w), "reader said:\n", said(r));
   REQUIRE(w.status == 0);
   REQUIRE(r.status == 0);
   return {w, r};
@@ -55,7 +61,7 @@ std::pair<Peer, Peer> run_pair(const std::string& c, int domain) {
 }  // namespace
 
 TEST_CASE("between OS processes a channel delivers every value, in order") {
-  auto [w, r] = run_pair("order", 201);
+  auto [w, r] = run_pair("order", 81);
   CHECK(w.num("count") == 1000);
   CHECK(r.num("count") == 1000);
   CHECK(r.num("in_order") == 1);
@@ -64,7 +70,7 @@ TEST_CASE("between OS processes a channel delivers every value, in order") {
 }
 
 TEST_CASE("between OS processes the writer resumes only when the reader has taken the value") {
-  auto [w, r] = run_pair("sync", 202);
+  auto [w, r] = run_pair("sync", 82);
   CHECK(r.num("done_ms") >= 300);
   // The reader takes the value at 300 ms; the writer cannot have finished before.
   CHECK(w.num("done_ms") >= r.num("done_ms"));
@@ -72,14 +78,14 @@ TEST_CASE("between OS processes the writer resumes only when the reader has take
 }
 
 TEST_CASE("between OS processes an ALT waits on a remote input beside a timeout") {
-  auto [w, r] = run_pair("alt", 203);
+  auto [w, r] = run_pair("alt", 83);
   CHECK(r.num("count") == 5);
   CHECK(r.num("in_order") == 1);
   CHECK(r.num("timeouts") >= 10);  // 5 gaps of 50 ms, timeouts of 10 ms
 }
 
 TEST_CASE("between OS processes poison from the writer reaches the reader after every value") {
-  auto [w, r] = run_pair("poison_w", 204);
+  auto [w, r] = run_pair("poison_w", 84);
   CHECK(w.num("count") == 5);
   CHECK(w.num("poisoned") == 0);
   CHECK(r.num("count") == 5);
@@ -87,21 +93,21 @@ TEST_CASE("between OS processes poison from the writer reaches the reader after 
 }
 
 TEST_CASE("between OS processes poison from the reader fails the write it did not take") {
-  auto [w, r] = run_pair("poison_r", 205);
+  auto [w, r] = run_pair("poison_r", 85);
   CHECK(r.num("count") == 3);
   CHECK(w.num("count") == 3);  // three completed; the fourth failed
   CHECK(w.num("poisoned") == 1);
 }
 
 TEST_CASE("between OS processes 100,000 messages cross with none lost or repeated") {
-  auto [w, r] = run_pair("burst", 206);
+  auto [w, r] = run_pair("burst", 86);
   CHECK(w.num("count") == 100000);
   CHECK(r.num("count") == 100000);
   CHECK(r.num("in_order") == 1);
 }
 
 TEST_CASE("between OS processes a pipelined link runs its writer ahead by its window, every value in order") {
-  auto [w, r] = run_pair("pipe", 208);
+  auto [w, r] = run_pair("pipe", 88);
   CHECK(w.num("count") == 100);
   CHECK(r.num("count") == 100);
   CHECK(r.num("in_order") == 1);
@@ -114,7 +120,7 @@ TEST_CASE("between OS processes a pipelined link runs its writer ahead by its wi
 }
 
 TEST_CASE("between OS processes a message delivered twice is taken once, and the repeat said in one line") {
-  auto [w, r] = run_pair("repeat", 209);
+  auto [w, r] = run_pair("repeat", 89);
   CHECK(w.num("count") == 10);
   CHECK(r.num("count") == 10);
   CHECK(r.num("in_order") == 1);
@@ -127,7 +133,7 @@ TEST_CASE("between OS processes a message delivered twice is taken once, and the
 }
 
 TEST_CASE("between OS processes the clocks agree within 50 us on one machine") {
-  auto [w, r] = run_pair("order", 207);
+  auto [w, r] = run_pair("order", 87);
   CHECK(std::abs(r.num("clock_offset_us")) < 50);
   CHECK(r.num("clock_uncertainty_us") >= 0);
 }

@@ -11,6 +11,7 @@ import os
 import re
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
@@ -23,7 +24,7 @@ PATCHPANEL = SOURCE = WORK = HOSTS = None
 failures = []
 
 # Each case in a DDS domain of its own, so that ctest may run them beside each other (and
-# beside security_test.py's 61-67 and dds_tests' 201-208): the shipped file's domain 17
+# beside security_test.py's 61-68 and dds_tests' 81-89): the shipped file's domain 17
 # replaced in a copy.
 DOMAINS = {"juggles": 71, "pipelined": 72, "kill_vision": 73, "kill_control": 74, "kill_plant": 75,
            "stop_launch": 76, "stop_node": 77, "bad_input": 78, "namespaces": 79}
@@ -255,6 +256,13 @@ def case_bad_input():
     st, _, se = run([PATCHPANEL, "node", f, "--host", "vision", "--wait", "2", "--duration", "1"], timeout=30)
     if st != 2 or not se.startswith("patchpanel: host") or "not seen within 2 s" not in se or se.count("\n") != 1:
         fail(f"node with no peers: exit {st}, stderr {se!r}; expected exit 2 and one line naming the hosts not seen")
+    # A port another program holds (the vision host's, participant 0): one line naming it.
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as taken:
+        port = 7400 + 250 * DOMAINS["bad_input"] + 10
+        taken.bind(("127.0.0.1", port))
+        expect(["node", f, "--host", "vision", "--wait", "2", "--duration", "1"],
+               f"patchpanel: host 'vision': Cyclone DDS: creating domain {DOMAINS['bad_input']} on 127.0.0.1: rtps_init: "
+               f"failed to create unicast sockets for domain {DOMAINS['bad_input']} participant index 0 (ports {port}, {port + 1})")
     # A mismatched topology on one host.
     other = write("other.toml", hosts_variant('kappa1 = -0.04', 'kappa1 = -0.05'))
     a = subprocess.Popen([PATCHPANEL, "node", other, "--host", "vision", "--wait", "5", "--duration", "2"],
