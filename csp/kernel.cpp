@@ -189,7 +189,32 @@ bool Kernel::settle() {
   return moved;
 }
 
+namespace {
+// The kernel this thread is running (run_until, or a borrowed run), if any: such a
+// thread never borrows another kernel (its own process is in the middle of a step).
+thread_local Kernel* t_running = nullptr;
+struct Running {
+  Kernel* before;
+  explicit Running(Kernel* k) : before(t_running) { t_running = k; }
+  ~Running() { t_running = before; }
+  Running(const Running&) = delete;
+  Running& operator=(const Running&) = delete;
+};
+}  // namespace
+
 void Kernel::post(std::function<void()> fn) {
+  if (run_posts_here_ && t_running == nullptr) {
+    std::unique_lock baton(baton_, std::try_to_lock);
+    if (baton.owns_lock() && parked_) {
+      run_borrowed(fn);
+      // The kernel's thread sleeps until parked_until_: woken only if the run left it
+      // something sooner (an earlier event), a failure to report, or its end.
+      const bool wake = stopping_ || live_count_ == 0 || (!events_.empty() && events_.next_time() < parked_until_);
+      baton.unlock();
+      if (wake) clock_->wake();
+      return;
+    }
+  }
   {
     std::lock_guard lock(post_mutex_);
     posted_.push_back(std::move(fn));
@@ -208,37 +233,102 @@ void Kernel::drain_posts() {
   for (auto& fn : work) fn();
 }
 
+void Kernel::run_ready() {
+  for (;;) {
+    ProcessState* p = ready_[0].pop();
+    if (!p) {
+      p = ready_[1].pop();
+      if (!p) break;
+    }
+    detail::t_current = p;
+    ++resumes_;
+    if (trace_) [[unlikely]] {
+      trace_->slice(p->processor_->index(), p->id_, p->name(), now_, 0, "run");
+    }
+    p->handle_.resume();
+    if (stopping_) [[unlikely]] break;
+  }
+  detail::t_current = nullptr;
+}
+
+bool Kernel::fire_due(Time until) {
+  while (!events_.empty() && events_.next_time() <= until) {
+    Event* e = events_.pop();
+    try {
+      e->fire(*this);
+    } catch (const std::exception& ex) {
+      fail(fmt::format("at t={}: {}", format_time(now_), ex.what()), nullptr);
+      return false;
+    }
+  }
+  return true;
+}
+
+void Kernel::run_borrowed(std::function<void()>& fn) {
+  const Running here(this);
+  // What goes wrong here is the kernel's thread's to report (it throws it from
+  // run_until), not the posting thread's: a transport's thread is no place to unwind.
+  try {
+    now_ = std::max(now_, clock_->now());
+    // Posts queued before this one go first (a transport's frames stay in order).
+    if (has_posts_.load(std::memory_order_acquire)) drain_posts();
+    fn();
+    for (;;) {
+      // Only what is due by the clock: before the epoch (time 0 on a distributed run's
+      // agreed start) the kernel's time stays 0 while the clock's is negative, and
+      // what is due at 0 waits for it, as run_until() would.
+      const Time wall = clock_->now();
+      now_ = std::max(now_, wall);
+      run_ready();
+      if (stopping_) return;
+      if (settle()) continue;
+      if (has_posts_.load(std::memory_order_acquire)) {
+        drain_posts();
+        continue;
+      }
+      if (events_.empty() || events_.next_time() > wall) return;
+      if (!fire_due(wall)) return;
+    }
+  } catch (const std::exception& e) {
+    detail::t_current = nullptr;
+    fail(fmt::format("at t={}: {}", format_time(now_), e.what()), nullptr);
+  }
+}
+
 Kernel::Stop Kernel::run_until(Time limit) {
   running_.store(true, std::memory_order_relaxed);
   struct Done {
     std::atomic<bool>& running;
     ~Done() { running.store(false, std::memory_order_relaxed); }
   } done{running_};
+  const Running here(this);
   const bool wall = clock_ != &virtual_clock_;
+  // With run_posts_here(), the baton is let go only while the clock sleeps, and what a
+  // borrowed run did is looked at once it is back (it may have advanced now_).
+  const bool lend = wall && run_posts_here_;
+  std::unique_lock baton(baton_, std::defer_lock);
+  if (lend) baton.lock();
+  auto wait_until = [&](Time t) {
+    if (!lend) return clock_->wait_until(t);
+    parked_ = true;
+    parked_until_ = t;
+    baton.unlock();
+    const Time woke = clock_->wait_until(t);
+    baton.lock();
+    parked_ = false;
+    return std::max(now_, woke);
+  };
+  auto failed = [&] {
+    stopping_ = false;
+    return ProcessFailed(failure_, failed_process_, failed_processor_);
+  };
   for (;;) {
     // On the wall clock time passes while processes run: keep the kernel's time fresh,
     // so that what a process reads, and what it schedules, is stamped with the time now.
     if (wall) now_ = std::max(now_, clock_->now());
     // pass 1 - run every ready process, high priority first.
-    for (;;) {
-      ProcessState* p = ready_[0].pop();
-      if (!p) {
-        p = ready_[1].pop();
-        if (!p) break;
-      }
-      detail::t_current = p;
-      ++resumes_;
-      if (trace_) [[unlikely]] {
-        trace_->slice(p->processor_->index(), p->id_, p->name(), now_, 0, "run");
-      }
-      p->handle_.resume();
-      if (stopping_) [[unlikely]] break;
-    }
-    detail::t_current = nullptr;
-    if (stopping_) {
-      stopping_ = false;
-      throw ProcessFailed(failure_, failed_process_, failed_processor_);
-    }
+    run_ready();
+    if (stopping_) throw failed();
     // pass 2 - CPUs that came free: next compute, or the processes parked for them.
     if (settle()) continue;
     if (has_posts_.load(std::memory_order_acquire)) {
@@ -254,29 +344,20 @@ Kernel::Stop Kernel::run_until(Time limit) {
     if (events_.empty() && clock_ == &virtual_clock_) throw Deadlock(blocked_report());
     const Time due = events_.next_time();
     if (due > limit) {
-      now_ = clock_->wait_until(limit);
+      now_ = wait_until(limit);
+      if (stopping_) throw failed();  // (from a borrowed run)
       if (now_ >= limit) return Stop::time_limit;
       continue;
     }
     if (wall) {
-      now_ = clock_->wait_until(due);
+      now_ = wait_until(due);
+      if (stopping_) throw failed();
       if (now_ < due) continue;  // woken early by post()
     } else {
       now_ = virtual_clock_.wait_until(due);  // a jump, without the virtual call
     }
-    while (!events_.empty() && events_.next_time() <= now_) {
-      Event* e = events_.pop();
-      try {
-        e->fire(*this);
-      } catch (const std::exception& ex) {
-        fail(fmt::format("at t={}: {}", format_time(now_), ex.what()), nullptr);
-        break;
-      }
-    }
-    if (stopping_) {
-      stopping_ = false;
-      throw ProcessFailed(failure_, failed_process_, failed_processor_);
-    }
+    fire_due(now_);
+    if (stopping_) throw failed();
   }
 }
 

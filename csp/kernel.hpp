@@ -223,7 +223,17 @@ class Kernel {
   /// Replaces the virtual clock (the real-time and distributed modes do this).
   void set_clock(Clock* clock) { clock_ = clock; }
   /// Runs `fn` on the kernel's thread at its next wake-up; safe from any thread.
+  /// With run_posts_here(), a thread that runs no kernel may instead run `fn`, and
+  /// every process it makes ready, itself while the kernel's thread sleeps.
   void post(std::function<void()> fn);
+  /// Lets a post from a thread that runs no kernel (a transport's receive thread,
+  /// csp/dds) do the kernel's work itself while run_until() sleeps in its clock, rather
+  /// than wake the kernel's thread to do it: one thread wake-up saved per message. The
+  /// kernel is still run by one thread at a time (the one holding its baton); the
+  /// kernel's thread is woken only when the borrowed run leaves it something to do
+  /// sooner than it would wake (an earlier event, a failure, the end). Wall clock only;
+  /// set before run_until().
+  void run_posts_here(bool on) { run_posts_here_ = on; }
 
   /// Writes a Chrome trace-event JSON file of the run (opens in Perfetto).
   void trace_to(const std::string& path);
@@ -270,6 +280,14 @@ class Kernel {
   bool settle();
   bool settle(Processor& c);
   void drain_posts();
+  /// Pass 1 of run_until(): every ready process, high priority first, until none is
+  /// ready or one failed.
+  void run_ready();
+  /// Fires every event due by `until`; false if one threw (the run is then failing).
+  bool fire_due(Time until);
+  /// The work of a post, and all it makes ready, run on the posting thread while
+  /// run_until() sleeps (run_posts_here()); under baton_.
+  void run_borrowed(std::function<void()>& fn);
 
   std::uint64_t seed_;
   VirtualClock virtual_clock_;
@@ -298,6 +316,13 @@ class Kernel {
   std::atomic<bool> has_posts_{false};
   std::atomic<bool> stop_requested_{false};  // set under post_mutex_; read without it as a hint
   std::atomic<bool> running_{false};         // inside run_until(), for channels' destructors
+  // run_posts_here(): whoever runs the kernel holds baton_ (run_until() all the time
+  // but while it sleeps in its clock, when parked_ says so and parked_until_ says
+  // until when; both under baton_).
+  bool run_posts_here_ = false;
+  std::mutex baton_;
+  bool parked_ = false;
+  Time parked_until_ = 0;
   std::vector<std::unique_ptr<Link>> links_;
 
 };

@@ -39,6 +39,8 @@ class RealtimeClock final : public Clock {
   void set_spin(Time ns) { spin_ns_ = ns; }
 
   std::uint64_t waits() const { return waits_; }
+  /// Whether the kernel's thread is asleep in wait_until now; safe from any thread.
+  bool sleeping() const { return waiting_.load(); }
   std::uint64_t overruns() const { return overruns_; }
   Time worst_lateness_ns() const { return worst_late_; }
 

@@ -3,7 +3,10 @@
 #include <doctest/doctest.h>
 
 #include <chrono>
+#include <stdexcept>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include "net.hpp"
 
@@ -72,4 +75,99 @@ TEST_CASE("on the wall clock request_stop from another thread ends the run") {
   other.join();
   CHECK(n.k.now() >= csp::milliseconds(50));
   CHECK(n.k.now() < csp::from_seconds(10));
+}
+
+// run_posts_here (the distributed hosts' kernels): a thread that runs no kernel does
+// the work it posts, and what that makes ready, itself while the kernel's thread sleeps.
+TEST_CASE("on the wall clock with run_posts_here a post runs what it readies on the posting thread") {
+  test::Net n;
+  csp::RealtimeClock clock;
+  n.k.set_clock(&clock);
+  n.k.run_posts_here(true);
+  csp::Channel<int> c("from outside");
+  std::thread::id poisoned_on, woke_on;
+  auto reader = [&]() -> Process {
+    try {
+      (void)co_await c.in().read();
+    } catch (const csp::Poisoned&) {
+      poisoned_on = std::this_thread::get_id();
+    }
+    // An event sooner than the kernel's thread would wake (never): it is woken for it.
+    co_await csp::sleep_until(co_await csp::now() + csp::milliseconds(20));
+    woke_on = std::this_thread::get_id();
+  };
+  n.k.spawn(n.p, reader(), "reader");
+  std::thread::id other_id;
+  std::thread other([&] {
+    other_id = std::this_thread::get_id();
+    // Until the kernel's thread is asleep (a post that comes while it runs is queued,
+    // as without run_posts_here, and this test then proves nothing).
+    while (!clock.sleeping()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    n.k.post([&] { c.out().poison(); });
+  });
+  CHECK(n.k.run_until(csp::from_seconds(10)) == csp::Kernel::Stop::completed);
+  other.join();
+  CHECK(poisoned_on == other_id);
+  CHECK(woke_on == std::this_thread::get_id());
+  CHECK(n.k.now() < csp::from_seconds(10));
+}
+
+TEST_CASE("on the wall clock with run_posts_here a process failing on the posting thread is thrown by run_until") {
+  test::Net n;
+  csp::RealtimeClock clock;
+  n.k.set_clock(&clock);
+  n.k.run_posts_here(true);
+  csp::Channel<int> c("from outside");
+  auto failing = [&]() -> Process {
+    try {
+      (void)co_await c.in().read();
+    } catch (const csp::Poisoned&) {
+    }
+    throw std::runtime_error("failed after the poison");
+  };
+  n.k.spawn(n.p, failing(), "failing");
+  std::thread other([&] {
+    while (!clock.sleeping()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    n.k.post([&] { c.out().poison(); });
+  });
+  bool failed = false;
+  try {
+    n.k.run_until(csp::from_seconds(10));
+  } catch (const csp::ProcessFailed& e) {
+    failed = std::string(e.what()).find("failed after the poison") != std::string::npos && e.process() == "failing";
+  }
+  other.join();
+  CHECK(failed);
+}
+
+TEST_CASE("on the wall clock with run_posts_here many posts from another thread are all taken, in order") {
+  test::Net n;
+  csp::RealtimeClock clock;
+  n.k.set_clock(&clock);
+  n.k.run_posts_here(true);
+  // Values posted into a buffer the kernel's process drains: whether a post is run
+  // on the posting thread or queued for the kernel's, each is run once, in order.
+  std::vector<int> posted;
+  std::vector<int> seen;
+  constexpr int kPosts = 20'000;
+  auto reader = [&]() -> Process {
+    for (;;) {
+      while (!posted.empty()) {
+        seen.insert(seen.end(), posted.begin(), posted.end());
+        posted.clear();
+      }
+      if (seen.size() == kPosts) co_return;
+      co_await csp::sleep_until(co_await csp::now() + csp::microseconds(50));
+    }
+  };
+  n.k.spawn(n.p, reader(), "reader");
+  std::thread other([&] {
+    for (int i = 0; i < kPosts; ++i) n.k.post([&posted, i] { posted.push_back(i); });
+  });
+  CHECK(n.k.run_until(csp::from_seconds(30)) == csp::Kernel::Stop::completed);
+  other.join();
+  REQUIRE(seen.size() == kPosts);
+  bool in_order = true;
+  for (int i = 0; i < kPosts; ++i) in_order = in_order && seen[static_cast<std::size_t>(i)] == i;
+  CHECK(in_order);
 }
