@@ -126,7 +126,13 @@ int run(const RunOptions& o) {
     std::vector<csp::Kernel*> ks;
     for (auto& x : kernels) ks.push_back(x.get());
     threads = std::make_unique<csp::KernelThreads>(std::move(ks));
-    for (std::size_t i = 0; i < threads->size(); ++i) threads->clock(i).set_spin(csp::round_ns(o.spin_us * 1e3));
+    for (std::size_t i = 0; i < threads->size(); ++i) {
+      threads->clock(i).set_spin(csp::round_ns(o.spin_us * 1e3));
+      // A frame from another host is taken on Cyclone's receive thread, which then runs
+      // what it made ready itself while the kernel's thread sleeps (one thread wake-up
+      // a message fewer; csp::Kernel::run_posts_here).
+      if (dist) threads->kernel(i).run_posts_here(true);
+    }
   }
   if (dist) dist->join();
   topology::Network net([&](const std::string& id) -> csp::Kernel& { return *kernel_of.at(id); }, topo, registry, run.get(),

@@ -287,6 +287,14 @@ void Host::Impl::receive(std::size_t peer, const patchpanel_Frame& f) {
       if (it == crossings.end() || it->second->peer != peer) return;  // not a channel of this host's
       ChannelCore& ch = *it->second->channel;
       const bool data = f.kind == static_cast<std::uint8_t>(Kind::data);
+      // A message goes only to the reader's host, an acknowledgement only to the
+      // writer's: anything else is a peer at fault, and would break the channel here.
+      if ((data && ch.writes_here()) || (f.kind == static_cast<std::uint8_t>(Kind::ack) && !ch.writes_here())) {
+        std::fprintf(stderr, "patchpanel: host '%s': a%s for channel '%s' came from host '%s', which %s it; dropped\n",
+                     config.hosts[config.self].c_str(), data ? " message" : "n acknowledgement", ch.name().c_str(),
+                     config.hosts[peer].c_str(), data ? "reads" : "writes");
+        return;
+      }
       if (f.kind != static_cast<std::uint8_t>(Kind::poison)) {
         const std::lock_guard lock(mutex);
         if (!in_order(*it->second, f)) return;
@@ -433,6 +441,21 @@ void Host::open() {
   dds_qset_durability(qos, DDS_DURABILITY_VOLATILE);
   dds_qset_liveliness(qos, DDS_LIVELINESS_AUTOMATIC, config_.lease_ns);
   dds_qset_partition1(qos, config_.network.c_str());
+  // The writers keep the last 100,000 frames rather than all: Cyclone blocks a KEEP_ALL
+  // writer while more than 30 kB (growing to 500 kB) of what it wrote awaits RTPS's
+  // acknowledgement, until Cyclone's receive thread takes one; but that thread writes
+  // too (csp::Kernel::run_posts_here: what a frame makes ready runs on it), and would
+  // wait for itself until the write timed out (10 s), as a burst of small messages
+  // showed. A KEEP_LAST writer never blocks, and still resends what is not yet
+  // acknowledged; a frame would be dropped from its history only after 100,000 newer
+  // ones while it was still unacknowledged, which every channel's own flow control
+  // (synchronous, or a pipelined link's window) rules out long before. (A larger
+  // high-water mark in the configuration instead slowed the secured handshakes: the
+  // key exchange's writer follows it too.)
+  const std::unique_ptr<dds_qos_t, void (*)(dds_qos_t*)> wqos_owner(dds_create_qos(), dds_delete_qos);
+  dds_qos_t* wqos = wqos_owner.get();
+  dds_copy_qos(wqos, qos);
+  dds_qset_history(wqos, DDS_HISTORY_KEEP_LAST, 100'000);
   const std::string& self = config_.hosts[config_.self];
   for (std::size_t p = 0; p < n; ++p) {
     if (p == config_.self) continue;
@@ -442,7 +465,7 @@ void Host::open() {
                                        "creating topic " + out_name, out_name, "publish on");
     const dds_entity_t in = m.allowed(dds_create_topic(m.participant, &patchpanel_Frame_desc, in_name.c_str(), nullptr, nullptr),
                                       "creating topic " + in_name, in_name, "subscribe to");
-    m.writers[p] = m.allowed(dds_create_writer(m.participant, out, qos, nullptr), "creating a writer to " + peer, out_name, "publish on");
+    m.writers[p] = m.allowed(dds_create_writer(m.participant, out, wqos, nullptr), "creating a writer to " + peer, out_name, "publish on");
     m.contexts.push_back(std::make_unique<ReaderContext>(ReaderContext{&m, p}));
     dds_listener_t* l = dds_create_listener(m.contexts.back().get());
     dds_lset_data_available(l, on_data);

@@ -11,8 +11,10 @@
 // for its bytes in a capture).
 // CASE repeat writes 0..9, and after each write sends its frame again, as a transport
 // delivering a sample twice would: the reader's host must drop the repeat, and say so.
+// CASE backwards: the reader's host sends a message the wrong way before reading 10.
 //
-// Environment: DDS_PEER_SECURITY=DIR secures both hosts with the credentials of
+// Environment: DDS_PEER_POST_ONLY=1 runs the kernel only on its own thread (see
+// csp::Kernel::run_posts_here); DDS_PEER_SECURITY=DIR secures both hosts with the credentials of
 // `patchpanel certs` for a file whose hosts are "writer" and "reader" (NETWORK is then
 // its partition, "patchpanel:NAME"); DDS_PEER_ADDRESSES=W,R puts them at those IPv4
 // addresses (default 127.0.0.1 both).
@@ -88,6 +90,11 @@ Process writer(const std::string& c, csp::Out<std::uint64_t> out, Result& r) {
         co_await out.write(kPattern);
         ++r.count;
       }
+    } else if (c == "backwards") {
+      for (std::uint64_t i = 0; i < 10; ++i) {
+        co_await out.write(i);
+        ++r.count;
+      }
     } else if (c == "repeat") {
       for (std::uint64_t i = 0; i < 10; ++i) {
         co_await out.write(i);
@@ -123,6 +130,15 @@ Process reader(const std::string& c, csp::In<std::uint64_t> in, Result& r) {
     if (c == "idle") {
       (void)co_await in.read();
       ++r.count;
+    } else if (c == "backwards") {
+      // A message the wrong way, from the reader's host (as a peer at fault would send
+      // it): the writer's host must drop it, and say so; then 10 values as usual.
+      const std::uint64_t v = 99;
+      g_remote->send(std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(&v), sizeof v), 0, 0);
+      for (int i = 0; i < 10; ++i) {
+        const std::uint64_t got = co_await in.read();
+        r.in_order = r.in_order && got == r.count++;
+      }
     } else if (c == "sync") {
       co_await csp::sleep_until(csp::milliseconds(300));
       r.done_ns = co_await csp::now();
@@ -202,6 +218,10 @@ int main(int argc, char** argv) {
     csp::Channel<std::uint64_t> ch("writer->reader", link);
     csp::RealtimeClock clock(csp::microseconds(500));
     k.set_clock(&clock);
+    // As patchpanel node runs its kernels: Cyclone's receive thread runs what a frame
+    // makes ready while the kernel's thread sleeps. DDS_PEER_POST_ONLY=1: every frame
+    // wakes the kernel's thread instead (the benchmark's baseline).
+    k.run_posts_here(std::getenv("DDS_PEER_POST_ONLY") == nullptr);
     csp::dds::Host host(cfg);
     g_remote = host.connect(1, writes ? 1 : 0, ch);
     ch.set_remote(g_remote, k, writes);
