@@ -205,11 +205,15 @@ struct Running {
 void Kernel::post(std::function<void()> fn) {
   if (run_posts_here_ && t_running == nullptr) {
     std::unique_lock baton(baton_, std::try_to_lock);
-    if (baton.owns_lock() && parked_) {
+    // Not while the kernel's thread is taking the baton back (woken, and waiting for it),
+    // nor once the run is failing.
+    if (baton.owns_lock() && parked_ && !reclaiming_.load(std::memory_order_acquire) && !stopping_) {
       run_borrowed(fn);
       // The kernel's thread sleeps until parked_until_: woken only if the run left it
-      // something sooner (an earlier event), a failure to report, or its end.
-      const bool wake = stopping_ || live_count_ == 0 || (!events_.empty() && events_.next_time() < parked_until_);
+      // something sooner (an earlier event, or one due that the run left to it), a
+      // failure to report, a stop asked for, or its end.
+      const bool wake = stopping_ || live_count_ == 0 || stop_requested_.load(std::memory_order_relaxed) ||
+                        (!events_.empty() && events_.next_time() < parked_until_);
       baton.unlock();
       if (wake) clock_->wake();
       return;
@@ -269,14 +273,20 @@ void Kernel::run_borrowed(std::function<void()>& fn) {
   // What goes wrong here is the kernel's thread's to report (it throws it from
   // run_until), not the posting thread's: a transport's thread is no place to unwind.
   try {
-    now_ = std::max(now_, clock_->now());
+    const Time started = clock_->now();
+    now_ = std::max(now_, started);
     // Posts queued before this one go first (a transport's frames stay in order).
     if (has_posts_.load(std::memory_order_acquire)) drain_posts();
     fn();
     for (;;) {
-      // Only what is due by the clock: before the epoch (time 0 on a distributed run's
-      // agreed start) the kernel's time stays 0 while the clock's is negative, and
-      // what is due at 0 waits for it, as run_until() would.
+      // Only what is due by the clock, and before the kernel's thread wakes by itself
+      // (its deadline, perhaps the run's limit, is its own to serve): before the epoch
+      // (time 0 on a distributed run's agreed start) the kernel's time stays 0 while the
+      // clock's is negative, and what is due at 0 waits for it, as run_until() would.
+      // For a short while at most (kBorrowNs): a kernel that has fallen behind, its
+      // events due one after another, is its own thread's to run, not the transport's,
+      // whose thread must get back to its socket; and at once if that thread wants the
+      // baton back (woken for a stop, or at its deadline).
       const Time wall = clock_->now();
       now_ = std::max(now_, wall);
       run_ready();
@@ -286,12 +296,19 @@ void Kernel::run_borrowed(std::function<void()>& fn) {
         drain_posts();
         continue;
       }
-      if (events_.empty() || events_.next_time() > wall) return;
-      if (!fire_due(wall)) return;
+      if (events_.empty() || events_.next_time() > wall || events_.next_time() >= parked_until_) return;
+      if (wall - started > kBorrowNs || reclaiming_.load(std::memory_order_acquire) ||
+          stop_requested_.load(std::memory_order_relaxed)) {
+        return;
+      }
+      if (!fire_due(std::min(wall, parked_until_ - 1))) return;
     }
   } catch (const std::exception& e) {
     detail::t_current = nullptr;
     fail(fmt::format("at t={}: {}", format_time(now_), e.what()), nullptr);
+  } catch (...) {
+    detail::t_current = nullptr;
+    fail(fmt::format("at t={}: an exception that is not a std::exception", format_time(now_)), nullptr);
   }
 }
 
@@ -314,8 +331,10 @@ Kernel::Stop Kernel::run_until(Time limit) {
     parked_until_ = t;
     baton.unlock();
     const Time woke = clock_->wait_until(t);
+    reclaiming_.store(true, std::memory_order_release);  // no new borrowed run from here
     baton.lock();
     parked_ = false;
+    reclaiming_.store(false, std::memory_order_relaxed);
     return std::max(now_, woke);
   };
   auto failed = [&] {

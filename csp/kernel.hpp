@@ -323,6 +323,9 @@ class Kernel {
   std::mutex baton_;
   bool parked_ = false;
   Time parked_until_ = 0;
+  std::atomic<bool> reclaiming_{false};  // the kernel's thread is woken and wants the baton back
+  /// How long a borrowed run may go on firing events (csp/kernel.cpp).
+  static constexpr Time kBorrowNs = 200'000;
   std::vector<std::unique_ptr<Link>> links_;
 
 };

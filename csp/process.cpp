@@ -117,6 +117,7 @@ constexpr bool kPoolFrames = true;
 #endif
 constexpr std::size_t kFrameClass = 64;
 constexpr std::size_t kFrameClasses = 32;
+constexpr std::size_t kFramesKept = 65'536;
 struct FramePool {
   std::vector<void*> free[kFrameClasses];
   ~FramePool() {
@@ -140,7 +141,10 @@ void* ProcessState::operator new(std::size_t n) {
 
 void ProcessState::operator delete(void* p, std::size_t n) noexcept {
   const std::size_t c = (n + kFrameClass - 1) / kFrameClass;
-  if (!kPoolFrames || c >= kFrameClasses) return ::operator delete(p);
+  // At most kFramesKept per class on a thread: a frame may end on another thread than
+  // the one that made it (a transport's thread running the kernel, Kernel::run_posts_here),
+  // and a thread that only frees would otherwise keep every frame it was given.
+  if (!kPoolFrames || c >= kFrameClasses || t_frames.free[c].size() >= kFramesKept) return ::operator delete(p);
   t_frames.free[c].push_back(p);
 }
 

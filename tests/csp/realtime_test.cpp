@@ -2,6 +2,7 @@
 
 #include <doctest/doctest.h>
 
+#include <atomic>
 #include <chrono>
 #include <stdexcept>
 #include <string>
@@ -170,4 +171,36 @@ TEST_CASE("on the wall clock with run_posts_here many posts from another thread 
   bool in_order = true;
   for (int i = 0; i < kPosts; ++i) in_order = in_order && seen[static_cast<std::size_t>(i)] == i;
   CHECK(in_order);
+}
+
+TEST_CASE("on the wall clock with run_posts_here a stream of posts does not keep the kernel's thread from stopping") {
+  test::Net n;
+  csp::RealtimeClock clock;
+  n.k.set_clock(&clock);
+  n.k.run_posts_here(true);
+  // A process whose timer is due every 20 us (a kernel that can fall behind), and a
+  // thread that posts without pause: borrowed runs are short, and give the baton back
+  // when the kernel's thread wants it.
+  auto ticker = [&]() -> Process {
+    for (;;) co_await csp::sleep_until(co_await csp::now() + csp::microseconds(20));
+  };
+  n.k.spawn(n.p, ticker(), "ticker");
+  std::atomic<bool> done{false};
+  std::uint64_t posts = 0;
+  std::thread poster([&] {
+    while (!done.load()) {
+      n.k.post([] {});
+      ++posts;
+    }
+  });
+  std::thread stopper([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    n.k.request_stop();
+  });
+  CHECK(n.k.run_until(csp::from_seconds(30)) == csp::Kernel::Stop::stopped);
+  CHECK(n.k.now() < csp::from_seconds(10));
+  done.store(true);
+  poster.join();
+  stopper.join();
+  CHECK(posts > 0);
 }
