@@ -4,6 +4,7 @@
 //   dds_peer CASE ROLE DOMAIN NETWORK
 //
 // CASE rtt is the benchmark (tools/bench-dds): 20,000 writes, each one's round trip;
+// every case's reader also prints its DATA frames' transport time (transport_p50_us, _p99_us);
 // CASE idle has nothing to do for 5 s (its run_cpu_fraction: a host that waits);
 // CASE pipe runs the channel over a pipelined link (30 ms, window 8) between the two
 // hosts' processors: 100 writes, the writer ahead by up to the window.
@@ -245,6 +246,11 @@ int main(int argc, char** argv) {
     const double run_wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
     fmt::print("run_cpu_fraction={:.4f}\n", (cpu_s(after) - cpu_s(before)) / run_wall);
     host.send_bye();
+    // The reader's host: each DATA frame's time from the writer's dds_write to this
+    // host's listener (on the writer's clock, corrected by the offset measured at start).
+    for (const auto& t : host.transport()) {
+      if (t.messages > 0) fmt::print("transport_p50_us={:.1f}\ntransport_p99_us={:.1f}\n", t.p50_us, t.p99_us);
+    }
     for (const auto& pc : host.clocks()) {
       fmt::print("clock_offset_us={:.1f}\nclock_uncertainty_us={:.1f}\n", pc.offset_us, pc.uncertainty_us);
     }
