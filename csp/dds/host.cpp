@@ -412,13 +412,14 @@ void Host::open() {
   m.log_sink = true;
   const std::string xml = cyclone_config(config_);
   const dds_entity_t domain = dds_create_domain(static_cast<dds_domainid_t>(config_.domain), xml.c_str());
-  if (domain < 0) {
-    // Most often a port another program holds (a domain above 101 has its ports in
-    // Linux's ephemeral range), or an address that is not this machine's.
+  // What Cyclone said while it failed, or else its return code, in the one line.
+  auto refused = [&m](const std::string& what, dds_return_t rc) {
     const std::lock_guard lock(m.refused_mutex);
-    throw std::runtime_error(fmt::format("Cyclone DDS: creating domain {} on {}: {}", config_.domain, config_.addresses[config_.self],
-                                         m.open_log.empty() ? dds_strretcode(-domain) : m.open_log));
-  }
+    return std::runtime_error(fmt::format("Cyclone DDS: {}: {}", what, m.open_log.empty() ? dds_strretcode(-rc) : m.open_log));
+  };
+  // Most often a port another program holds (a domain above 101 has its ports in
+  // Linux's ephemeral range), or an address that is not this machine's.
+  if (domain < 0) throw refused(fmt::format("creating domain {} on {}", config_.domain, config_.addresses[config_.self]), domain);
   m.domain = domain;
   dds_qos_t* pqos = nullptr;
   if (m.config.security) {
@@ -429,11 +430,7 @@ void Host::open() {
   m.participant = dds_create_participant(static_cast<dds_domainid_t>(config_.domain), pqos, nullptr);
   if (pqos) dds_delete_qos(pqos);
   // Never an unsecured participant in place of a secured one: a refusal ends the host.
-  if (m.participant < 0) {
-    const std::lock_guard lock(m.refused_mutex);
-    throw std::runtime_error(fmt::format("Cyclone DDS: creating the {}participant: {}", m.config.security ? "secured " : "",
-                                         m.open_log.empty() ? dds_strretcode(-m.participant) : m.open_log));
-  }
+  if (m.participant < 0) throw refused(m.config.security ? "creating the secured participant" : "creating the participant", m.participant);
   const std::unique_ptr<dds_qos_t, void (*)(dds_qos_t*)> qos_owner(dds_create_qos(), dds_delete_qos);
   dds_qos_t* qos = qos_owner.get();
   dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_SECS(10));

@@ -51,7 +51,7 @@ constexpr std::uint64_t kRoundTrips = 20'000;
 constexpr std::uint64_t kPattern = 0x5445524345535050;
 constexpr std::uint64_t kPatterns = 2000;
 
-// The writer's end of the crossing (case repeat sends frames through it by hand).
+// This host's end of the crossing (cases repeat and backwards send frames through it by hand).
 csp::Remote* g_remote = nullptr;
 
 struct Result {
@@ -65,8 +65,8 @@ struct Result {
 
 Process writer(const std::string& c, csp::Out<std::uint64_t> out, Result& r) {
   try {
-    if (c == "order" || c == "burst" || c == "poison_r" || c == "pipe") {
-      const std::uint64_t n = c == "burst" ? 100'000 : c == "order" ? 1000 : c == "pipe" ? 100 : 1'000'000;
+    if (c == "order" || c == "burst" || c == "poison_r" || c == "pipe" || c == "backwards") {
+      const std::uint64_t n = c == "burst" ? 100'000 : c == "order" ? 1000 : c == "pipe" ? 100 : c == "backwards" ? 10 : 1'000'000;
       for (std::uint64_t i = 0; i < n; ++i) {
         co_await out.write(i);
         ++r.count;
@@ -89,11 +89,6 @@ Process writer(const std::string& c, csp::Out<std::uint64_t> out, Result& r) {
       for (std::uint64_t i = 0; i < kPatterns; ++i) {
         co_await csp::sleep_until(co_await csp::now() + csp::milliseconds(1));
         co_await out.write(kPattern);
-        ++r.count;
-      }
-    } else if (c == "backwards") {
-      for (std::uint64_t i = 0; i < 10; ++i) {
-        co_await out.write(i);
         ++r.count;
       }
     } else if (c == "repeat") {
