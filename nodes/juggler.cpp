@@ -326,6 +326,9 @@ Process model_based(In<Reference> reference, In<ArmSample> arm, Out<Feedforward>
   }
 }
 
+/// One torque command out: a branch of the feedback loop's PAR.
+Process send_torque(Out<TorqueCommand> out, TorqueCommand c) { co_await out.write(c); }
+
 /// The feedback part of (22) at 1 kHz: τ = τ_ff + Kp (q_d - q) + Kd (q̇_d - q̇).
 ///   in  reference: Reference; in feedforward: Feedforward; in joint0..2: JointSample
 ///   out torque0..2: TorqueCommand, to the actuators; out arm: ArmSample, to 11;
@@ -355,7 +358,11 @@ Process feedback(In<Reference> reference, In<Feedforward> feedforward, std::vect
     const Joints base = to_vec(ff.tau);
     const Joints tau = base + gains.kp.cwiseProduct(q_ref - q) + gains.kd.cwiseProduct(qd_ref - qd);
     co_await csp::compute(csp::flops(40));
-    for (int i = 0; i < 3; ++i) co_await torques[i].write({t, tau[i]});
+    // PAR i = 0 FOR 3: processor 10 has a link of its own to each actuator node (§4.4,
+    // "direct connectivity of the controller block with each node of the actuator
+    // block"), so the three commands cross at once rather than one after another.
+    co_await csp::par(send_torque(torques[0], {t, tau[0]}), send_torque(torques[1], {t, tau[1]}),
+                      send_torque(torques[2], {t, tau[2]}));
     co_await arm.write({t, to_array(q), to_array(qd)});
     if (++count % 10 == 0) co_await log.write({t, to_array(q), to_array(qd), to_array(q_ref), to_array(tau)});
   }
