@@ -188,10 +188,6 @@ if(TARGET csp_dds)
   add_test(NAME "dds/security juggles"
     COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/security_test.py juggles $<TARGET_FILE:patchpanel> $<TARGET_FILE:dds_peer> ${PROJECT_SOURCE_DIR})
   set_tests_properties("dds/security juggles" PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE)
-  # Alone too: a secured start of three hosts, two of which must match while the third is
-  # refused. Beside the rest of the suite the two good ones did not match within 15 s in 2
-  # runs of 6 (alone: about 1 s).
-  set_tests_properties("dds/security other_ca" "dds/security denied" PROPERTIES RUN_SERIAL TRUE)
   # COST: ctest starts the dearest first (a clean clone has no times of an earlier run).
   set_tests_properties("dds/security wire" PROPERTIES COST 20)
 endif()

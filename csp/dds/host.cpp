@@ -545,6 +545,10 @@ std::chrono::steady_clock::time_point Host::start(std::chrono::milliseconds wait
     std::chrono::steady_clock::time_point at{};
   };
   std::vector<Greeting> greeted(n);
+  // A peer matched once is not "not seen" at the deadline even if it has gone since: two
+  // hosts both waiting for a third give up within milliseconds of each other, and the
+  // one giving up later would otherwise name the one that gave up first (it was there).
+  std::vector<char> seen(n, 0);
   const auto again = std::min<std::chrono::nanoseconds>(std::chrono::milliseconds(100),
                                                         std::chrono::nanoseconds(config_.lease_ns / 4));
   for (;;) {
@@ -579,8 +583,11 @@ std::chrono::steady_clock::time_point Host::start(std::chrono::milliseconds wait
         if (p != self) to_greet.push_back(p);
       }
     }
+    for (std::size_t p = 0; p < n; ++p) {
+      if (p != self && !seen[p]) seen[p] = matched(p);
+    }
     if (std::chrono::steady_clock::now() > deadline) {
-      const std::vector<std::string> unseen = missing([&](std::size_t p) { return matched(p); });
+      const std::vector<std::string> unseen = missing([&](std::size_t p) { return seen[p] != 0; });
       if (!unseen.empty()) timed_out("not seen", unseen);
       const std::lock_guard lock(m.mutex);
       timed_out("seen but not answering", missing([&](std::size_t p) { return m.peers[p].hello && m.peers[p].has_ours; }));

@@ -256,6 +256,16 @@ def case_bad_input():
     st, _, se = run([PATCHPANEL, "node", f, "--host", "vision", "--wait", "2", "--duration", "1"], timeout=30)
     if st != 2 or not se.startswith("patchpanel: host") or "not seen within 2 s" not in se or se.count("\n") != 1:
         fail(f"node with no peers: exit {st}, stderr {se!r}; expected exit 2 and one line naming the hosts not seen")
+    # Two hosts waiting for a third that never comes: the one that gives up later names
+    # only the third, not the host that was there and gave up first.
+    a = subprocess.Popen([PATCHPANEL, "node", f, "--host", "vision", "--wait", "2", "--duration", "1"],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    st, _, se = run([PATCHPANEL, "node", f, "--host", "control", "--wait", "4", "--duration", "1"], timeout=30)
+    _, a_err = a.communicate(timeout=30)
+    if a.returncode != 2 or a_err.decode() != "patchpanel: host 'arm' not seen within 2 s (from host 'vision')\n":
+        fail(f"vision waiting for arm: exit {a.returncode}, stderr {a_err.decode()!r}")
+    if st != 2 or se != "patchpanel: host 'arm' not seen within 4 s (from host 'control')\n":
+        fail(f"control waiting for arm after vision gave up: exit {st}, stderr {se!r}; expected only 'arm' named")
     # A port another program holds (the vision host's, participant 0): one line naming it.
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as taken:
         port = 7400 + 250 * DOMAINS["bad_input"] + 10

@@ -112,26 +112,15 @@ def case_other_ca():
         if not certs(topology, ours) or (what == "another CA" and not certs(topology, theirs)):
             return
         setups[what] = (topology, {"vision": ours, "control": ours, "arm": theirs if what == "another CA" else None})
-    # Cyclone's secured handshake between the two good hosts sometimes never completes
-    # while a third participant it refuses is in the domain (alone, with nothing else
-    # running: in 5 of 6 starts of the unsecured-arm case run back to back, 1 of 6 five
-    # seconds apart; three good hosts always matched). That is not what this tests, so
-    # when it happens the start is tried once more, and said; a second time fails.
-    def good_pair_unmatched(g):
-        return any(f"'{other}'" in (g[h][1][-1] if g[h][1] else "")
-                   for h, other in (("vision", "control"), ("control", "vision")))
-    for attempt in (1, 2):
-        got = {}
-        threads = [threading.Thread(target=lambda w=w, a=a: got.__setitem__(w, nodes(*a))) for w, a in setups.items()]
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join()
-        stuck = [what for what, g in got.items() if good_pair_unmatched(g)]
-        if not stuck or attempt == 2:
-            break
-        print(f"attempt 1: vision and control, both good, did not match each other within 8 s with arm having {', '.join(stuck)}; "
-              "once more", file=sys.stderr)
+    # (Both good hosts give up waiting for arm within milliseconds of each other; the one
+    # giving up second used to name the first as "not seen" too, in about one start in
+    # four: a host now names only peers it never matched, csp/dds/host.cpp.)
+    got = {}
+    threads = [threading.Thread(target=lambda w=w, a=a: got.__setitem__(w, nodes(*a))) for w, a in setups.items()]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
     for what, g in got.items():
         arm = what == "another CA"
         for h in ("vision", "control"):
