@@ -195,6 +195,31 @@ void BM_PoisonShutdownMillion(benchmark::State& state) {
 }
 BENCHMARK(BM_PoisonShutdownMillion)->Unit(benchmark::kMillisecond)->Iterations(3);
 
+// The floor under BM_PoisonShutdownMillion: one C++ throw caught one frame up, a million
+// times, of an empty type (Arg 0) and of a csp::Poisoned (Arg 1). A poisoned process ends
+// by one such throw, so that its own catch handlers and destructors run.
+struct Empty {};
+[[gnu::noinline]] void throw_one(int kind) {
+  if (kind == 0) throw Empty{};
+  throw csp::Poisoned("relay123456.out");
+}
+void BM_ThrowCatchMillion(benchmark::State& state) {
+  const int kind = static_cast<int>(state.range(0));
+  std::uint64_t caught = 0;
+  for (auto _ : state) {
+    for (int i = 0; i < 1'000'000; ++i) {
+      try {
+        throw_one(kind);
+      } catch (...) {
+        ++caught;
+      }
+    }
+  }
+  benchmark::DoNotOptimize(caught);
+  state.counters["ns_per_throw"] = benchmark::Counter(static_cast<double>(caught), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_ThrowCatchMillion)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(3);
+
 // 100,000 T800s in a chain, a link and a channel between each pair and a relay on each:
 // built, then run until a token has crossed every link. Start-up used to be quadratic in
 // processors (each add_processor scanned them all; each lookup listed them all).
