@@ -216,7 +216,7 @@ void BM_ThrowCatchMillion(benchmark::State& state) {
     }
   }
   benchmark::DoNotOptimize(caught);
-  state.counters["ns_per_throw"] = benchmark::Counter(static_cast<double>(caught), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["time_per_throw"] = benchmark::Counter(static_cast<double>(caught), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 BENCHMARK(BM_ThrowCatchMillion)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(3);
 
