@@ -10,8 +10,8 @@ include(doctest)
 #    5), or two loops starting `patchpanel topo` again and again even at nice 19 (26 ms
 #    and a drop: process start-up is page faults, dear on this guest, whatever the
 #    priority). Only two busy loops at nice 19 left it alone (p99 5.0 ms; alone 5.4 ms).
-#    These tests are about 75 s of the suite, one after another; with the secured starts
-#    below, 95 s.
+#    These tests are about 75 s of the suite, one after another (the whole suite: about
+#    120 s here).
 #  - real time: a start barrier, a handshake, a clean stop, a clock offset from the
 #    fastest of 16 round trips: nice 5;
 #  - background: it only computes: nice 19, taking what the others leave.
