@@ -17,8 +17,12 @@ std::string Kernel::blocked_report() const {
   // Who holds which channel end, to follow a wait to the process it waits for.
   std::unordered_map<const ChannelCore*, std::vector<const ProcessState*>> readers, writers;
   std::vector<const ProcessState*> blocked;
+  // A process waiting for its PAR branches or its SEQ call waits for them.
+  std::unordered_map<const ProcessState*, std::vector<const ProcessState*>> children;
   std::size_t joining = 0;
   for (const ProcessState* p = live_head_; p; p = p->live_next_) {
+    if (p->join_) children[p->join_->parent].push_back(p);
+    if (p->caller_) children[p->caller_].push_back(p);
     // The ends it was given, and the ends it has used (which may have come otherwise).
     for (const PortRef& port : p->ports_) (port.input ? readers : writers)[port.channel].push_back(p);
     for (const EndHolder* e = p->held_; e; e = e->next) (e->input ? readers : writers)[e->channel].push_back(p);
@@ -55,7 +59,8 @@ std::string Kernel::blocked_report() const {
       default: return "waiting";
     }
   };
-  // The processes `p` waits for: the holders of the other ends of its channels.
+  // The processes `p` waits for: the holders of the other ends of its channels, or the
+  // branches (the callee) it waits for. A holder waiting on a PAR leads on to its branches.
   auto partners = [&](const ProcessState& p) {
     std::vector<const ProcessState*> out;
     auto add = [&](const ChannelCore* ch, bool p_reads) {
@@ -63,10 +68,12 @@ std::string Kernel::blocked_report() const {
       auto it = m.find(ch);
       if (it == m.end()) return;
       for (const ProcessState* q : it->second) {
-        if (q != &p && q->wait_ != WaitKind::join && q->wait_ != WaitKind::call) out.push_back(q);
+        if (q != &p) out.push_back(q);
       }
     };
-    if (p.wait_ == WaitKind::read || p.wait_ == WaitKind::write) {
+    if (p.wait_ == WaitKind::join || p.wait_ == WaitKind::call) {
+      if (auto it = children.find(&p); it != children.end()) out = it->second;
+    } else if (p.wait_ == WaitKind::read || p.wait_ == WaitKind::write) {
       add(static_cast<const ChannelCore*>(p.wait_object_), p.wait_ == WaitKind::read);
     } else if (p.wait_ == WaitKind::alt) {
       const auto* a = static_cast<const AltState*>(p.wait_object_);

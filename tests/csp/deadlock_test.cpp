@@ -55,6 +55,29 @@ TEST_CASE("a process waiting on a channel nobody writes is reported, with no cyc
         "  (1 more waiting for their PAR branches or calls)");
 }
 
+TEST_CASE("a cycle through a process waiting on its PAR goes on through the branch") {
+  // 'a' waits for its branch 'a.0', which writes to 'b'; 'b' writes to 'a' first.
+  test::Net n;
+  csp::Channel<int> ab("ab"), ba("ba");
+  auto send = [](Out<int> out) -> Process { co_await out.write(1); };
+  auto a = [&](In<int> in, Out<int> out) -> Process {
+    co_await csp::par(send(out));
+    (void)co_await in.read();
+  };
+  auto b = [&](In<int> in, Out<int> out) -> Process {
+    co_await out.write(2);
+    (void)co_await in.read();
+  };
+  n.k.spawn(n.p, a(ba.in(), ab.out()), "a");
+  n.k.spawn(n.q, b(ab.in(), ba.out()), "b");
+  CHECK(deadlock_report(n.k) ==
+        "deadlock at t=0.000000000 s: 2 processes blocked, none can run\n"
+        "  process 'b' on processor 'Q' (low priority): writing channel 'ba'\n"
+        "  process 'a.0' on processor 'P' (low priority): writing channel 'ab'\n"
+        "  (1 more waiting for their PAR branches or calls)\n"
+        "  cycle: 'b' -> 'a' -> 'a.0' -> 'b'");
+}
+
 TEST_CASE("an ALT with no enabled guard is reported as STOP") {
   test::Net n;
   csp::Channel<int> c("c");
