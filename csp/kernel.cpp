@@ -112,7 +112,7 @@ void Kernel::start(ProcessState* p, Processor& where) {
   if (live_head_) live_head_->live_prev_ = p;
   live_head_ = p;
   ++live_count_;
-  if (trace_) trace_->name_lane(where.index(), p->id_, p->name());
+  if (trace_) trace_lane(p);
   detail::make_ready(p);
 }
 
@@ -247,7 +247,7 @@ void Kernel::run_ready() {
     detail::t_current = p;
     ++resumes_;
     if (trace_) [[unlikely]] {
-      trace_->slice(p->processor_->index(), p->id_, p->name(), now_, 0, "run");
+      trace_->slice(p->processor_->index(), p->lane_, p->name(), now_, 0, "run");
     }
     p->handle_.resume();
     if (stopping_) [[unlikely]] break;
@@ -401,9 +401,15 @@ void Kernel::trace_to(const std::string& path) {
     trace_->name_lane(l.end(0).index(), kLinkLaneBase + 2 * i, "link " + l.label() + " out");
     trace_->name_lane(l.end(1).index(), kLinkLaneBase + 2 * i + 1, "link " + l.label() + " in");
   }
-  for (ProcessState* p = live_head_; p; p = p->live_next_) {
-    trace_->name_lane(p->processor_->index(), p->id_, p->name());
-  }
+  trace_lanes_.clear();
+  for (ProcessState* p = live_head_; p; p = p->live_next_) trace_lane(p);
+}
+
+void Kernel::trace_lane(ProcessState* p) {
+  const std::size_t cpu = p->processor_->index();
+  auto [it, fresh] = trace_lanes_.try_emplace(fmt::format("{}/{}", cpu, p->name()), p->id_);
+  p->lane_ = it->second;
+  if (fresh) trace_->name_lane(cpu, p->lane_, p->name());
 }
 
 void Kernel::trace_hash_only() { trace_to(""); }

@@ -311,6 +311,10 @@ class Kernel {
   std::string failure_;
   std::string failed_process_, failed_processor_;
   std::unique_ptr<Trace> trace_;
+  // A process's lane in the trace, by processor and name: a PAR started again and again
+  // (a 1 kHz loop's outputs) reuses its branches' lanes instead of one per process.
+  std::unordered_map<std::string, std::uint64_t> trace_lanes_;
+  void trace_lane(ProcessState* p);
   std::mutex post_mutex_;
   std::vector<std::function<void()>> posted_;
   std::atomic<bool> has_posts_{false};

@@ -239,7 +239,7 @@ void ComputeAwaiter::begin(Kernel& k, Time now) {
     k.schedule(this, now + duration_);
   }
   if (Trace* t = k.trace()) {
-    t->slice(c.index(), proc_->id_, "compute", now, duration_, "compute");
+    t->slice(c.index(), proc_->lane_, "compute", now, duration_, "compute");
   }
 }
 

@@ -80,6 +80,7 @@ struct ProcessState {
   detail::Join* join_ = nullptr;        // counted down when a PAR branch finishes
   const void* wait_object_ = nullptr;   // the channel, ALT or timer waited on
   std::uint64_t id_ = 0;                // assigned at start, in start order: deterministic
+  std::uint64_t lane_ = 0;              // its trace lane: one per name and processor (Kernel::trace_lane)
   mutable std::string name_;            // empty until given or first needed; see name()
   std::uint32_t branch_ = 0;            // index among its PAR's branches
   std::vector<PortRef> ports_;

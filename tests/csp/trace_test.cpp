@@ -70,3 +70,28 @@ TEST_CASE("a trace file is Chrome trace-event JSON with slices and link flows") 
   CHECK(s.substr(s.size() - 4) == "\n]}\n");
   std::remove(path.c_str());
 }
+
+TEST_CASE("a PAR started again and again keeps one lane per branch in the trace") {
+  const std::string path = "csp_trace_par_test.trace.json";
+  {
+    csp::Kernel k;
+    csp::Processor& a = k.add_processor("A", csp::ProcessorKind::t800());
+    k.trace_to(path);
+    auto tick = []() -> Process { co_await csp::compute(csp::ops(10)); };
+    auto loop = [&]() -> Process {
+      for (int i = 0; i < 100; ++i) co_await csp::par(tick(), tick());
+    };
+    k.spawn(a, loop(), "loop");
+    k.run();
+    (void)k.close_trace();
+  }
+  std::ifstream f(path);
+  REQUIRE(f.good());
+  std::stringstream ss;
+  ss << f.rdbuf();
+  const std::string s = ss.str();
+  std::size_t lanes = 0;
+  for (std::size_t at = s.find("\"thread_name\""); at != std::string::npos; at = s.find("\"thread_name\"", at + 1)) ++lanes;
+  CHECK(lanes == 3);  // loop, loop.0, loop.1: not 201
+  CHECK(s.find("\"args\":{\"name\":\"loop.1\"}") != std::string::npos);
+}
