@@ -590,7 +590,9 @@ std::chrono::steady_clock::time_point Host::start(std::chrono::milliseconds wait
       const std::vector<std::string> unseen = missing([&](std::size_t p) { return seen[p] != 0; });
       if (!unseen.empty()) timed_out("not seen", unseen);
       const std::lock_guard lock(m.mutex);
-      timed_out("seen but not answering", missing([&](std::size_t p) { return m.peers[p].hello && m.peers[p].has_ours; }));
+      const auto quiet = missing([&](std::size_t p) { return m.peers[p].hello && m.peers[p].has_ours; });
+      if (!quiet.empty()) timed_out("seen but not answering", quiet);
+      // (every peer answered since the check above: the loop ends at its next turn)
     }
     for (std::size_t p : to_greet) {
       if (!matched(p)) continue;

@@ -257,14 +257,16 @@ def case_bad_input():
     if st != 2 or not se.startswith("patchpanel: host") or "not seen within 2 s" not in se or se.count("\n") != 1:
         fail(f"node with no peers: exit {st}, stderr {se!r}; expected exit 2 and one line naming the hosts not seen")
     # Two hosts waiting for a third that never comes: the one that gives up later names
-    # only the third, not the host that was there and gave up first.
-    a = subprocess.Popen([PATCHPANEL, "node", f, "--host", "vision", "--wait", "2", "--duration", "1"],
+    # only the third, not the host that was there and gave up first. (A lease of 1 s: a
+    # stall of the loaded machine is not what this tests.)
+    slow = write("lease1000.toml", hosts_variant("lease_ms = 50", "lease_ms = 1000"))
+    a = subprocess.Popen([PATCHPANEL, "node", slow, "--host", "vision", "--wait", "4", "--duration", "1"],
                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    st, _, se = run([PATCHPANEL, "node", f, "--host", "control", "--wait", "4", "--duration", "1"], timeout=30)
+    st, _, se = run([PATCHPANEL, "node", slow, "--host", "control", "--wait", "6", "--duration", "1"], timeout=30)
     _, a_err = a.communicate(timeout=30)
-    if a.returncode != 2 or a_err.decode() != "patchpanel: host 'arm' not seen within 2 s (from host 'vision')\n":
+    if a.returncode != 2 or a_err.decode() != "patchpanel: host 'arm' not seen within 4 s (from host 'vision')\n":
         fail(f"vision waiting for arm: exit {a.returncode}, stderr {a_err.decode()!r}")
-    if st != 2 or se != "patchpanel: host 'arm' not seen within 4 s (from host 'control')\n":
+    if st != 2 or se != "patchpanel: host 'arm' not seen within 6 s (from host 'control')\n":
         fail(f"control waiting for arm after vision gave up: exit {st}, stderr {se!r}; expected only 'arm' named")
     # A port another program holds (the vision host's, participant 0): one line naming it.
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as taken:
@@ -426,7 +428,11 @@ def main():
     case, PATCHPANEL, SOURCE = sys.argv[1], sys.argv[2], sys.argv[3]
     WORK = tempfile.mkdtemp(prefix=f"pp-{case}-")
     try:
-        HOSTS = hosts_file_copy.copy(SOURCE, WORK, DOMAINS[case])
+        # The file's 50 ms lease where leases are tested (kill_*, bad_input); elsewhere
+        # 200 ms: in CI, twice in one minute, a stall of the whole machine (every host
+        # losing every other at one instant) ended a juggle that was going well.
+        lease = None if case.startswith("kill_") or case == "bad_input" else 200
+        HOSTS = hosts_file_copy.copy(SOURCE, WORK, DOMAINS[case], lease_ms=lease)
         globals()["case_" + case]()
     finally:
         shutil.rmtree(WORK, ignore_errors=True)
