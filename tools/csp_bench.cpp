@@ -196,29 +196,34 @@ void BM_PoisonShutdownMillion(benchmark::State& state) {
 BENCHMARK(BM_PoisonShutdownMillion)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 // The floor under BM_PoisonShutdownMillion: one C++ throw caught one frame up, a million
-// times, of an empty type (Arg 0) and of a csp::Poisoned (Arg 1). A poisoned process ends
-// by one such throw, so that its own catch handlers and destructors run.
+// times, of an empty type (Arg 0) and of a csp::Poisoned naming a channel as long as the
+// runtime's default names (Arg 1). A poisoned process ends by one such throw, so that its
+// own catch handlers and destructors run. Wall time per throw, as ns_per_process there.
 struct Empty {};
 [[gnu::noinline]] void throw_one(int kind) {
   if (kind == 0) throw Empty{};
-  throw csp::Poisoned("relay123456.out");
+  throw csp::Poisoned("process123456.channel7");
 }
 void BM_ThrowCatchMillion(benchmark::State& state) {
+  constexpr int kN = 1'000'000;
   const int kind = static_cast<int>(state.range(0));
   std::uint64_t caught = 0;
+  double wall_ns = 0;
   for (auto _ : state) {
-    for (int i = 0; i < 1'000'000; ++i) {
+    const auto started = Clock::now();
+    for (int i = 0; i < kN; ++i) {
       try {
         throw_one(kind);
       } catch (...) {
         ++caught;
       }
     }
+    wall_ns += elapsed_ns(started);
   }
-  benchmark::DoNotOptimize(caught);
-  state.counters["time_per_throw"] = benchmark::Counter(static_cast<double>(caught), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  if (caught != static_cast<std::uint64_t>(state.iterations()) * kN) state.SkipWithError("a throw was not caught");
+  state.counters["ns_per_throw"] = wall_ns / static_cast<double>(caught);
 }
-BENCHMARK(BM_ThrowCatchMillion)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_ThrowCatchMillion)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
 
 // 100,000 T800s in a chain, a link and a channel between each pair and a relay on each:
 // built, then run until a token has crossed every link. Start-up used to be quadratic in
