@@ -358,7 +358,7 @@ Process feedback(In<Reference> reference, In<Feedforward> feedforward, std::vect
     const Joints base = to_vec(ff.tau);
     const Joints tau = base + gains.kp.cwiseProduct(q_ref - q) + gains.kd.cwiseProduct(qd_ref - qd);
     co_await csp::compute(csp::flops(40));
-    // PAR i = 0 FOR 3: processor 10 has a link of its own to each actuator node (§4.4,
+    // A PAR of the three outputs: processor 10 has a link of its own to each actuator node (§4.4,
     // "direct connectivity of the controller block with each node of the actuator
     // block"), so the three commands cross at once rather than one after another.
     co_await csp::par(send_torque(torques[0], {t, tau[0]}), send_torque(torques[1], {t, tau[1]}),

@@ -10,7 +10,7 @@ include(doctest)
 #    5), or two loops starting `patchpanel topo` again and again even at nice 19 (26 ms
 #    and a drop: process start-up is page faults, dear on this guest, whatever the
 #    priority). Only two busy loops at nice 19 left it alone (p99 5.0 ms; alone 5.4 ms).
-#    These tests are about 75 s of the suite, one after another (the whole suite: about
+#    These tests are about 80 s of the suite, one after another (the whole suite: about
 #    120 s here).
 #  - real time: a start barrier, a handshake, a clean stop, a clock offset from the
 #    fastest of 16 round trips: nice 5;
