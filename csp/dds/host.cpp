@@ -1,4 +1,4 @@
-// csp/dds/host.cpp: a host's DDS participant, its streams to the peers, and the start.
+// csp/dds/host.cpp: a host's DDS participant and its streams to the peers (the start: start.cpp).
 #include "csp/dds/host.hpp"
 
 #include <dds/dds.h>
@@ -17,29 +17,12 @@
 #include <set>
 #include <thread>
 
+#include "csp/dds/host_impl.hpp"
 #include "frame.h"
 
 namespace csp::dds {
 
-namespace {
-
-enum class Kind : std::uint8_t { data = 1, ack, poison, hello, ping, pong, ready, start, stop, bye };
-
-std::int64_t system_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
-}
-
-[[noreturn]] void refuse(const std::string& what, dds_return_t rc) {
-  throw std::runtime_error(fmt::format("Cyclone DDS: {}: {}", what, dds_strretcode(-rc)));
-}
-dds_entity_t check(dds_entity_t e, const std::string& what) {
-  if (e < 0) refuse(what, e);
-  return e;
-}
-
-std::string text(std::span<const std::uint8_t> b) { return std::string(b.begin(), b.end()); }
-
-}  // namespace
+using namespace detail;
 
 std::string topic_name(const std::string& from, const std::string& to) {
   auto clean = [](const std::string& s) {
@@ -74,131 +57,13 @@ std::string cyclone_config(const HostConfig& c) {
       iface, c.participants[c.self], max_index + 1, peer_list, std::max<Time>(1, c.lease_ns / 1'000'000));
 }
 
-namespace {
-
-/// One channel's far end.
-struct Crossing final : Remote {
-  Host::Impl* host;
-  std::uint32_t id;
-  std::size_t peer;
-  ChannelCore* channel;
-  // The next DATA (reader's host) or ACK (writer's host) frame's number: each direction
-  // numbers its frames 0, 1, 2, ... (ChannelCore's remote_seq_). Guarded by Impl::mutex.
-  std::uint64_t next_in = 0;
-  Crossing(Host::Impl* h, std::uint32_t i, std::size_t p, ChannelCore* c) : host(h), id(i), peer(p), channel(c) {}
-  void send(std::span<const std::uint8_t> bytes, Time modelled_ns, std::uint64_t seq) override;
-  void acknowledge(Time modelled_ns, std::uint64_t seq) override;
-  void poison() override;
-};
-
-// ThreadSanitizer cannot see Cyclone's own synchronisation (Debian's library is not
-// instrumented, and CI ignores the calls it makes itself: tests/dds/tsan.supp). This
-// atomic makes the hand-overs to and from its threads visible: a release after each
-// thing its threads will read (a listener's context, a crossing), an acquire as each
-// callback begins, a release as it ends, and an acquire once its threads are gone.
-std::atomic<std::uint64_t> g_handover{0};
-struct Callback {
-  Callback() { (void)g_handover.load(std::memory_order_acquire); }
-  ~Callback() { g_handover.fetch_add(1, std::memory_order_release); }
-};
-
-struct ReaderContext {
-  Host::Impl* host;
-  std::size_t peer;
-};
-
-}  // namespace
-
-struct Host::Impl {
-  HostConfig config;
-  dds_entity_t domain = 0, participant = 0;
-  std::vector<dds_entity_t> writers, readers;  // by peer index (self: 0)
-  std::vector<std::unique_ptr<ReaderContext>> contexts;
-  std::map<std::uint32_t, std::unique_ptr<Crossing>> crossings;
-  std::atomic<std::uint64_t> host_seq{0};
-
-  // The start's and the stop's state, by peer; guarded by mutex.
-  mutable std::mutex mutex;
-  std::condition_variable cv;
-  struct Peer {
-    bool hello = false;             // its HELLO has come
-    bool has_ours = false;          // it says it has ours
-    std::string fingerprint;
-    bool ready = false;             // leader: its READY has come
-    std::int64_t offset_ns = 0;     // leader minus it (leader: from its READY)
-    std::int64_t uncertainty_ns = 0;
-    bool alive_seen = false, bye = false, lost = false;
-  };
-  std::vector<Peer> peers;
-  std::vector<std::array<std::int64_t, 3>> pongs;  // t1, t2, t3 of this host's pings
-  std::optional<std::int64_t> epoch_sys;           // the leader's clock
-  std::vector<std::int64_t> offsets, uncertainties;  // every host's: leader minus it
-  bool leaving = false;  // send_bye() has been called
-  bool opened = false;   // open() made every writer and reader (before: nothing to say goodbye on); log() reads it under refused_mutex
-  struct Received {
-    std::vector<float> transport_us;  // each DATA frame's, at most a million
-    double modelled_ns = 0;           // summed
-    std::uint64_t n = 0;
-  };
-  std::map<std::uint32_t, Received> received;  // DATA frames, by channel
-
-  void write(std::size_t peer, Kind kind, std::uint32_t channel, std::uint64_t seq, std::int64_t modelled,
-             std::int64_t aux, std::span<const std::uint8_t> payload = {}) {
-    patchpanel_Frame f{};
-    f.channel = channel;
-    f.kind = static_cast<std::uint8_t>(kind);
-    f.seq = seq;
-    f.sent_ns = system_ns();
-    f.modelled_ns = modelled;
-    f.aux = aux;
-    f.payload._buffer = const_cast<std::uint8_t*>(payload.data());
-    f.payload._length = f.payload._maximum = static_cast<std::uint32_t>(payload.size());
-    f.payload._release = false;
-    if (const dds_return_t rc = dds_write(writers[peer], &f); rc < 0) {
-      refuse(fmt::format("writing to host '{}'", config.hosts[peer]), rc);
-    }
-  }
-  void write_host(std::size_t peer, Kind kind, std::int64_t aux, std::int64_t modelled = 0,
-                  std::span<const std::uint8_t> payload = {}) {
-    write(peer, kind, 0, ++host_seq, modelled, aux, payload);
-  }
-
-  // The leader's START to `peer`: the epoch, then every host's offset and uncertainty.
-  // Under the lock (the epoch and the offsets are set).
-  void write_start(std::size_t peer) {
-    std::vector<std::int64_t> all = offsets;
-    all.insert(all.end(), uncertainties.begin(), uncertainties.end());
-    write_host(peer, Kind::start, *epoch_sys, 0,
-               {reinterpret_cast<const std::uint8_t*>(all.data()), all.size() * sizeof(std::int64_t)});
-  }
-  void receive(std::size_t peer, const patchpanel_Frame& f);
-  bool in_order(Crossing& c, const patchpanel_Frame& f);  // under the lock
-  void liveliness(std::size_t peer, const dds_liveliness_changed_status_t& st);
-  std::function<void(const std::string&)>* on_stop = nullptr;
-  std::function<void(const std::string&)>* on_lost = nullptr;
-  std::function<void(const std::string&)>* on_refused = nullptr;
-  std::mutex refused_mutex;
-  std::set<std::string> refused;  // the participants reported (their subjects), under refused_mutex
-  std::string open_log;           // Cyclone's lines while open() runs, for its refusal; under refused_mutex
-  bool log_sink = false;          // Cyclone's log comes to log() (from open() on)
-  void log(const dds_log_data_t& d);
-  // The entity `e`, or a refusal; one that security forbids names the permissions.
-  dds_entity_t allowed(dds_entity_t e, const std::string& what, const std::string& topic, const char* verb) {
-    if (e == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY && config.security) {
-      throw std::runtime_error(fmt::format("access denied: its permissions ({}) do not allow it to {} topic '{}'",
-                                           config.security->permissions, verb, topic));
-    }
-    return check(e, what);
-  }
-};
-
-namespace {
-
 void Crossing::send(std::span<const std::uint8_t> bytes, Time modelled_ns, std::uint64_t seq) {
   host->write(peer, Kind::data, id, seq, modelled_ns, 0, bytes);
 }
 void Crossing::acknowledge(Time modelled_ns, std::uint64_t seq) { host->write(peer, Kind::ack, id, seq, modelled_ns, 0); }
 void Crossing::poison() { host->write(peer, Kind::poison, id, 0, 0, 0); }
+
+namespace {
 
 void on_data(dds_entity_t reader, void* arg) {
   const Callback handover;
@@ -493,186 +358,6 @@ Remote* Host::connect(std::uint32_t id, std::size_t peer, ChannelCore& ch) {
   if (!fresh) throw std::logic_error(fmt::format("crossing {} connected twice", id));
   g_handover.fetch_add(1, std::memory_order_release);
   return it->second.get();
-}
-
-std::chrono::steady_clock::time_point Host::start(std::chrono::milliseconds wait, std::chrono::milliseconds lead) {
-  Impl& m = *impl_;
-  const std::size_t n = config_.hosts.size();
-  const std::size_t self = config_.self;
-  const auto deadline = std::chrono::steady_clock::now() + wait;
-  const std::string fp = config_.fingerprint;
-  const std::span<const std::uint8_t> fp_bytes(reinterpret_cast<const std::uint8_t*>(fp.data()), fp.size());
-  auto matched = [&](std::size_t p) {
-    dds_publication_matched_status_t pub{};
-    dds_subscription_matched_status_t sub{};
-    dds_get_publication_matched_status(m.writers[p], &pub);
-    dds_get_subscription_matched_status(m.readers[p], &sub);
-    return pub.current_count > 0 && sub.current_count > 0;
-  };
-  auto missing = [&](auto&& done) {
-    std::vector<std::string> v;
-    for (std::size_t p = 0; p < n; ++p) {
-      if (p != self && !done(p)) v.push_back(config_.hosts[p]);
-    }
-    return v;
-  };
-  auto names = [](const std::vector<std::string>& v) {
-    std::string s;
-    for (const auto& x : v) s += (s.empty() ? "'" : ", '") + x + "'";
-    return s;
-  };
-  auto timed_out = [&](const std::string& what, const std::vector<std::string>& who) {
-    throw StartError(fmt::format("host{} {} {} within {} s (from host '{}')", who.size() > 1 ? "s" : "", names(who), what,
-                                 static_cast<double>(wait.count()) / 1000.0, config_.hosts[self]));
-  };
-  auto lost_check = [&] {  // under the lock
-    for (std::size_t p = 0; p < n; ++p) {
-      if (m.peers[p].lost) throw StartError(fmt::format("host '{}' was lost during the start (from host '{}')", config_.hosts[p], config_.hosts[self]));
-    }
-  };
-
-  // 1. Every peer matched, and a HELLO each way: each says whether it has the other's.
-  // A peer gets one when that changes, and again every quarter lease (at most 100 ms)
-  // until this host has all and all have this one's (a HELLO written before the peer's
-  // reader knows this writer may be lost; a peer that has this host's may still need to
-  // hear that this host has its own; and while a host waits for a missing one, the
-  // HELLOs keep its matched peers' leases renewed: at 100 ms a 50 ms lease ran out during
-  // a long wait). Never one per wake-up: two hosts answering each other's HELLOs at once
-  // would trade them as fast as the transport goes, and a secured reader still
-  // exchanging keys acknowledges none, so the reliable writer fills and blocks.
-  struct Greeting {
-    int said = -1;  // what the last HELLO said (has theirs: 1, not yet: 0), -1 before any
-    std::chrono::steady_clock::time_point at{};
-  };
-  std::vector<Greeting> greeted(n);
-  // A peer matched once is not "not seen" at the deadline even if it has gone since: two
-  // hosts both waiting for a third give up within milliseconds of each other, and the
-  // one giving up later would otherwise name the one that gave up first (it was there).
-  std::vector<char> seen(n, 0);
-  const auto again = std::min<std::chrono::nanoseconds>(std::chrono::milliseconds(100),
-                                                        std::chrono::nanoseconds(config_.lease_ns / 4));
-  for (;;) {
-    std::vector<std::size_t> to_greet;
-    {
-      std::unique_lock lock(m.mutex);
-      lost_check();
-      bool all = true;
-      for (std::size_t p = 0; p < n; ++p) {
-        if (p == self) continue;
-        const auto& peer = m.peers[p];
-        if (peer.hello && peer.fingerprint != fp) {
-          // The peer must hear it too: it may have this host's HELLO already (so it will not
-          // see a mismatch of its own) or not yet have heard from this host at all.
-          // A HELLO sent before the peer's reader knows this writer may be lost: a few, 100 ms
-          // apart, once matched.
-          lock.unlock();
-          for (int i = 0; i < 5; ++i) {
-            if (matched(p)) {
-              m.write_host(p, Kind::hello, 1, 0, fp_bytes);
-              (void)dds_wait_for_acks(m.writers[p], DDS_MSECS(100));
-            }
-            std::this_thread::sleep_for(std::chrono::milliseconds(100));
-          }
-          throw StartError(fmt::format("host '{}' runs a different topology ({}) than this one ({})", config_.hosts[p],
-                                       peer.fingerprint, fp));
-        }
-        if (!(peer.hello && peer.has_ours)) all = false;
-      }
-      if (all) break;
-      for (std::size_t p = 0; p < n; ++p) {
-        if (p != self) to_greet.push_back(p);
-      }
-    }
-    for (std::size_t p = 0; p < n; ++p) {
-      if (p != self && !seen[p]) seen[p] = matched(p);
-    }
-    if (std::chrono::steady_clock::now() > deadline) {
-      const std::vector<std::string> unseen = missing([&](std::size_t p) { return seen[p] != 0; });
-      if (!unseen.empty()) timed_out("not seen", unseen);
-      const std::lock_guard lock(m.mutex);
-      const auto quiet = missing([&](std::size_t p) { return m.peers[p].hello && m.peers[p].has_ours; });
-      if (!quiet.empty()) timed_out("seen but not answering", quiet);
-      // (every peer answered since the check above: the loop ends at its next turn)
-    }
-    for (std::size_t p : to_greet) {
-      if (!matched(p)) continue;
-      int has_theirs;
-      {
-        const std::lock_guard lock(m.mutex);
-        has_theirs = m.peers[p].hello ? 1 : 0;
-      }
-      const auto now = std::chrono::steady_clock::now();
-      if (has_theirs == greeted[p].said && now - greeted[p].at < again) continue;
-      m.write_host(p, Kind::hello, has_theirs, 0, fp_bytes);
-      greeted[p] = {has_theirs, now};
-    }
-    std::unique_lock lock(m.mutex);
-    m.cv.wait_for(lock, std::min<std::chrono::nanoseconds>(std::chrono::milliseconds(20), again));
-  }
-  // Tell the peers once more that this host has theirs (they may still wait for that).
-  for (std::size_t p = 0; p < n; ++p) {
-    if (p != self) m.write_host(p, Kind::hello, 1, 0, fp_bytes);
-  }
-
-  // 2. Clocks: every host against the leader (host 0), by 16 round trips (a ping not
-  // answered within 100 ms is sent again).
-  if (self != 0) {
-    for (;;) {
-      std::unique_lock lock(m.mutex);
-      const std::size_t before = m.pongs.size();
-      if (before >= 16) break;
-      lock.unlock();
-      m.write_host(0, Kind::ping, system_ns());
-      lock.lock();
-      m.cv.wait_for(lock, std::chrono::milliseconds(100), [&] { return m.pongs.size() > before || m.peers[0].lost; });
-      lost_check();
-      if (std::chrono::steady_clock::now() > deadline) timed_out("not answering the clock's round trips", {config_.hosts[0]});
-    }
-    std::int64_t offset = 0, uncertainty = 0;
-    {
-      const std::lock_guard lock(m.mutex);
-      if (m.pongs.empty()) timed_out("not answering the clock's round trips", {config_.hosts[0]});
-      const auto best = *std::min_element(m.pongs.begin(), m.pongs.end(),
-                                          [](const auto& a, const auto& b) { return a[2] - a[0] < b[2] - b[0]; });
-      offset = best[1] - (best[0] + best[2]) / 2;  // Cristian: the leader's clock minus this one's
-      uncertainty = (best[2] - best[0]) / 2;
-    }
-    // 3. READY with the offset, until the leader's START comes.
-    for (;;) {
-      m.write_host(0, Kind::ready, offset, uncertainty);
-      std::unique_lock lock(m.mutex);
-      if (m.cv.wait_for(lock, std::chrono::milliseconds(100), [&] { return m.epoch_sys.has_value() || m.peers[0].lost; })) {
-        lost_check();
-        break;
-      }
-      if (std::chrono::steady_clock::now() > deadline) timed_out("not starting the run", {config_.hosts[0]});
-    }
-  } else {
-    std::unique_lock lock(m.mutex);
-    while (!m.cv.wait_for(lock, std::chrono::milliseconds(100), [&] {
-      for (std::size_t p = 1; p < n; ++p) {
-        if (!m.peers[p].ready && !m.peers[p].lost) return false;
-      }
-      return true;
-    })) {
-      if (std::chrono::steady_clock::now() > deadline) {
-        timed_out("not ready (clock round trips unfinished)", missing([&](std::size_t p) { return m.peers[p].ready; }));
-      }
-    }
-    lost_check();
-    m.offsets.assign(n, 0);
-    m.uncertainties.assign(n, 0);
-    for (std::size_t p = 1; p < n; ++p) {
-      m.offsets[p] = m.peers[p].offset_ns;
-      m.uncertainties[p] = m.peers[p].uncertainty_ns;
-    }
-    m.epoch_sys = system_ns() + std::chrono::duration_cast<std::chrono::nanoseconds>(lead).count();
-    for (std::size_t p = 1; p < n; ++p) m.write_start(p);
-  }
-  // The epoch on this host's clocks: the leader's time minus this host's offset.
-  const std::lock_guard lock(m.mutex);
-  const std::int64_t local_epoch = *m.epoch_sys - m.offsets[self];
-  return std::chrono::steady_clock::now() + std::chrono::nanoseconds(local_epoch - system_ns());
 }
 
 void Host::send_stop() {

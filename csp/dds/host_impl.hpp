@@ -1,0 +1,164 @@
+// csp/dds/host_impl.hpp: what host.cpp and start.cpp share, inside csp_dds: the kinds of
+// frame, a channel's far end (Crossing), the hand-over to Cyclone's threads, and
+// Host::Impl, a host's participant, streams and start and stop state.
+#pragma once
+
+#include <dds/dds.h>
+#include <fmt/format.h>
+
+#include <array>
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <set>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "csp/dds/host.hpp"
+#include "frame.h"
+
+namespace csp::dds {
+
+namespace detail {
+enum class Kind : std::uint8_t { data = 1, ack, poison, hello, ping, pong, ready, start, stop, bye };
+
+inline std::int64_t system_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+[[noreturn]] inline void refuse(const std::string& what, dds_return_t rc) {
+  throw std::runtime_error(fmt::format("Cyclone DDS: {}: {}", what, dds_strretcode(-rc)));
+}
+inline dds_entity_t check(dds_entity_t e, const std::string& what) {
+  if (e < 0) refuse(what, e);
+  return e;
+}
+
+inline std::string text(std::span<const std::uint8_t> b) { return std::string(b.begin(), b.end()); }
+
+/// One channel's far end.
+struct Crossing final : Remote {
+  Host::Impl* host;
+  std::uint32_t id;
+  std::size_t peer;
+  ChannelCore* channel;
+  // The next DATA (reader's host) or ACK (writer's host) frame's number: each direction
+  // numbers its frames 0, 1, 2, ... (ChannelCore's remote_seq_). Guarded by Impl::mutex.
+  std::uint64_t next_in = 0;
+  Crossing(Host::Impl* h, std::uint32_t i, std::size_t p, ChannelCore* c) : host(h), id(i), peer(p), channel(c) {}
+  void send(std::span<const std::uint8_t> bytes, Time modelled_ns, std::uint64_t seq) override;
+  void acknowledge(Time modelled_ns, std::uint64_t seq) override;
+  void poison() override;
+};
+
+// ThreadSanitizer cannot see Cyclone's own synchronisation (Debian's library is not
+// instrumented, and CI ignores the calls it makes itself: tests/dds/tsan.supp). This
+// atomic makes the hand-overs to and from its threads visible: a release after each
+// thing its threads will read (a listener's context, a crossing), an acquire as each
+// callback begins, a release as it ends, and an acquire once its threads are gone.
+inline std::atomic<std::uint64_t> g_handover{0};
+struct Callback {
+  Callback() { (void)g_handover.load(std::memory_order_acquire); }
+  ~Callback() { g_handover.fetch_add(1, std::memory_order_release); }
+};
+
+struct ReaderContext {
+  Host::Impl* host;
+  std::size_t peer;
+};
+}  // namespace detail
+
+struct Host::Impl {
+  using Kind = detail::Kind;
+  using Crossing = detail::Crossing;
+  using ReaderContext = detail::ReaderContext;
+  HostConfig config;
+  dds_entity_t domain = 0, participant = 0;
+  std::vector<dds_entity_t> writers, readers;  // by peer index (self: 0)
+  std::vector<std::unique_ptr<ReaderContext>> contexts;
+  std::map<std::uint32_t, std::unique_ptr<Crossing>> crossings;
+  std::atomic<std::uint64_t> host_seq{0};
+
+  // The start's and the stop's state, by peer; guarded by mutex.
+  mutable std::mutex mutex;
+  std::condition_variable cv;
+  struct Peer {
+    bool hello = false;             // its HELLO has come
+    bool has_ours = false;          // it says it has ours
+    std::string fingerprint;
+    bool ready = false;             // leader: its READY has come
+    std::int64_t offset_ns = 0;     // leader minus it (leader: from its READY)
+    std::int64_t uncertainty_ns = 0;
+    bool alive_seen = false, bye = false, lost = false;
+  };
+  std::vector<Peer> peers;
+  std::vector<std::array<std::int64_t, 3>> pongs;  // t1, t2, t3 of this host's pings
+  std::optional<std::int64_t> epoch_sys;           // the leader's clock
+  std::vector<std::int64_t> offsets, uncertainties;  // every host's: leader minus it
+  bool leaving = false;  // send_bye() has been called
+  bool opened = false;   // open() made every writer and reader (before: nothing to say goodbye on); log() reads it under refused_mutex
+  struct Received {
+    std::vector<float> transport_us;  // each DATA frame's, at most a million
+    double modelled_ns = 0;           // summed
+    std::uint64_t n = 0;
+  };
+  std::map<std::uint32_t, Received> received;  // DATA frames, by channel
+
+  void write(std::size_t peer, Kind kind, std::uint32_t channel, std::uint64_t seq, std::int64_t modelled,
+             std::int64_t aux, std::span<const std::uint8_t> payload = {}) {
+    patchpanel_Frame f{};
+    f.channel = channel;
+    f.kind = static_cast<std::uint8_t>(kind);
+    f.seq = seq;
+    f.sent_ns = detail::system_ns();
+    f.modelled_ns = modelled;
+    f.aux = aux;
+    f.payload._buffer = const_cast<std::uint8_t*>(payload.data());
+    f.payload._length = f.payload._maximum = static_cast<std::uint32_t>(payload.size());
+    f.payload._release = false;
+    if (const dds_return_t rc = dds_write(writers[peer], &f); rc < 0) {
+      detail::refuse(fmt::format("writing to host '{}'", config.hosts[peer]), rc);
+    }
+  }
+  void write_host(std::size_t peer, Kind kind, std::int64_t aux, std::int64_t modelled = 0,
+                  std::span<const std::uint8_t> payload = {}) {
+    write(peer, kind, 0, ++host_seq, modelled, aux, payload);
+  }
+
+  // The leader's START to `peer`: the epoch, then every host's offset and uncertainty.
+  // Under the lock (the epoch and the offsets are set).
+  void write_start(std::size_t peer) {
+    std::vector<std::int64_t> all = offsets;
+    all.insert(all.end(), uncertainties.begin(), uncertainties.end());
+    write_host(peer, Kind::start, *epoch_sys, 0,
+               {reinterpret_cast<const std::uint8_t*>(all.data()), all.size() * sizeof(std::int64_t)});
+  }
+  void receive(std::size_t peer, const patchpanel_Frame& f);
+  bool in_order(Crossing& c, const patchpanel_Frame& f);  // under the lock
+  void liveliness(std::size_t peer, const dds_liveliness_changed_status_t& st);
+  std::function<void(const std::string&)>* on_stop = nullptr;
+  std::function<void(const std::string&)>* on_lost = nullptr;
+  std::function<void(const std::string&)>* on_refused = nullptr;
+  std::mutex refused_mutex;
+  std::set<std::string> refused;  // the participants reported (their subjects), under refused_mutex
+  std::string open_log;           // Cyclone's lines while open() runs, for its refusal; under refused_mutex
+  bool log_sink = false;          // Cyclone's log comes to log() (from open() on)
+  void log(const dds_log_data_t& d);
+  // The entity `e`, or a refusal; one that security forbids names the permissions.
+  dds_entity_t allowed(dds_entity_t e, const std::string& what, const std::string& topic, const char* verb) {
+    if (e == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY && config.security) {
+      throw std::runtime_error(fmt::format("access denied: its permissions ({}) do not allow it to {} topic '{}'",
+                                           config.security->permissions, verb, topic));
+    }
+    return detail::check(e, what);
+  }
+};
+
+}  // namespace csp::dds
