@@ -120,7 +120,7 @@ class Host {
   /// Every crossing this host reads, its transport latency so far.
   std::vector<TransportLatency> transport() const;
 
-  struct Impl;  // host.cpp's
+  struct Impl;  // host_impl.hpp's
 
  private:
   std::unique_ptr<Impl> impl_;

@@ -114,7 +114,7 @@ def case_other_ca():
         setups[what] = (topology, {"vision": ours, "control": ours, "arm": theirs if what == "another CA" else None})
     # (Both good hosts give up waiting for arm within milliseconds of each other; the one
     # giving up second used to name the first as "not seen" too, in about one start in
-    # four: a host now names only peers it never matched, csp/dds/host.cpp.)
+    # four: a host now names only peers it never matched, csp/dds/start.cpp.)
     got = {}
     threads = [threading.Thread(target=lambda w=w, a=a: got.__setitem__(w, nodes(*a))) for w, a in setups.items()]
     for t in threads:
