@@ -225,12 +225,15 @@ Process triangulator(In<ImageCentroid> left0, In<ImageCentroid> left1, In<ImageC
     ImageCentroid c;
     co_await csp::alt(csp::on(left0, [&](ImageCentroid x) { c = x; }), csp::on(left1, [&](ImageCentroid x) { c = x; }),
                       csp::on(right0, [&](ImageCentroid x) { c = x; }), csp::on(right1, [&](ImageCentroid x) { c = x; }));
-    auto& pair = fields[c.field];
-    (c.camera == 0 ? pair.first : pair.second) = c;
-    while (fields.size() > 4) fields.erase(fields.begin());  // a partner that never came
-    if (!pair.first || !pair.second) continue;
-    const ImageCentroid l = *pair.first, r = *pair.second;
-    fields.erase(c.field);
+    auto& slot = fields[c.field];
+    (c.camera == 0 ? slot.first : slot.second) = c;
+    // At most four fields wait for a partner that never came; the oldest is given up,
+    // which may be this one (a centroid older than all of them): looked up again.
+    while (fields.size() > 4) fields.erase(fields.begin());
+    const auto pair = fields.find(c.field);
+    if (pair == fields.end() || !pair->second.first || !pair->second.second) continue;
+    const ImageCentroid l = *pair->second.first, r = *pair->second.second;
+    fields.erase(pair);
     if (!l.found || !r.found) continue;
     const auto p = sim::triangulate(right, sim::Pixel(r.u, r.v), left, sim::Pixel(l.u, l.v));
     co_await csp::compute(csp::flops(150));

@@ -66,6 +66,19 @@ csp::Process centroid_source(csp::Out<ImageCentroid> out, std::uint32_t camera, 
     co_await out.write({camera, k, k / 60.0, px.x(), px.y(), 0, 0, true, 2880});
   }
 }
+// Exact centroids from `camera` of the fields g_script[script] names, in that order,
+// 1 ms apart, starting at 1 ms (script 0) or 20 ms (the others).
+std::vector<std::uint64_t> g_script[3];
+csp::Process centroid_script(csp::Out<ImageCentroid> out, std::uint32_t camera, std::size_t script, nodes::JugglerRun* run) {
+  const sim::Camera cam(run->scenario.plant.cameras.at(camera));
+  co_await csp::sleep_until(csp::milliseconds(script == 0 ? 1 : 20));
+  for (const std::uint64_t k : g_script[script]) {
+    const sim::Vec3 p(0.45 + 0.01 * static_cast<double>(k), -0.03, 0.5);
+    const sim::Pixel px = *cam.project(p);
+    co_await out.write({camera, k, k / 60.0, px.x(), px.y(), 0, 0, true, 2880});
+    co_await csp::sleep_until(co_await csp::now() + csp::milliseconds(1));
+  }
+}
 csp::Process measurement_sink(csp::In<nodes::BallMeasurement> in) {
   for (;;) g_measurements.push_back(co_await in.read());
 }
@@ -100,6 +113,10 @@ struct Rig {
              return centroid_source(c.out<ImageCentroid>("out"), static_cast<std::uint32_t>(c.integer("camera", 0)),
                                     static_cast<std::uint64_t>(c.integer("board", 0)), static_cast<nodes::JugglerRun*>(c.user()));
            }, {ParamDecl::integer("camera", 0, 1), ParamDecl::integer("board", 0, 1)}});
+    r.add({"centroid_script", "", {{"out", false, centroid}}, [](Context& c) {
+             return centroid_script(c.out<ImageCentroid>("out"), static_cast<std::uint32_t>(c.integer("camera", 0)),
+                                    static_cast<std::size_t>(c.integer("script", 0)), static_cast<nodes::JugglerRun*>(c.user()));
+           }, {ParamDecl::integer("camera", 0, 1), ParamDecl::integer("script", 0, 2)}});
     r.add({"measurement_sink", "", {{"in", true, meas}}, [](Context& c) { return measurement_sink(c.in<nodes::BallMeasurement>("in")); }});
     g_motor.clear();
     g_centroids.clear();
@@ -318,4 +335,62 @@ via = "bus"
     CHECK(std::abs(m.p[1] + 0.03) < 1e-9);
     CHECK(std::abs(m.p[2] - 0.5) < 1e-9);
   }
+}
+
+// Four fields wait for their right centroid, and a left one comes for a field older
+// than all of them: it is the one given up (at most four wait), and nothing of it may
+// be read after (it was, from the freed map node: ASan's heap-use-after-free). Its
+// right centroid, when it comes, is given up the same way; field 3 still pairs.
+TEST_CASE("the triangulator gives up a centroid older than the four fields waiting, and pairs the rest") {
+  Rig rig;
+  g_script[0] = {1, 2, 3, 4, 0};
+  g_script[1] = {0, 3};
+  g_script[2] = {};
+  std::string text = R"(
+[[processor]]
+id = "00"
+[[processor]]
+id = "h"
+kind = "host"
+[[process]]
+name = "tri"
+type = "triangulator"
+processor = "00"
+[[process]]
+name = "out"
+type = "measurement_sink"
+processor = "h"
+[[channel]]
+from = "tri.measurement"
+to = "out.in"
+via = "bus"
+[[process]]
+name = "l"
+type = "centroid_script"
+processor = "h"
+params = { camera = 0, script = 0 }
+[[channel]]
+from = "l.out"
+to = "tri.left0"
+via = "bus"
+[[process]]
+name = "r"
+type = "centroid_script"
+processor = "h"
+params = { camera = 1, script = 1 }
+[[channel]]
+from = "r.out"
+to = "tri.right0"
+via = "bus"
+)";
+  // The two inputs the script does not use, from sources that never send.
+  for (const char* port : {"left1", "right1"}) {
+    text += fmt::format("[[process]]\nname = \"idle_{0}\"\ntype = \"centroid_script\"\nprocessor = \"h\"\nparams = {{ camera = 1, script = 2 }}\n", port);
+    text += fmt::format("[[channel]]\nfrom = \"idle_{0}.out\"\nto = \"tri.{0}\"\nvia = \"bus\"\n", port);
+  }
+  rig.build(text);
+  rig.run_until(csp::milliseconds(100));
+  REQUIRE(g_measurements.size() == 1);
+  CHECK(g_measurements[0].field == 3);
+  CHECK(std::abs(g_measurements[0].p[0] - 0.48) < 1e-9);
 }
