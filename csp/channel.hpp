@@ -119,6 +119,8 @@ class ChannelCore {
     slow_ = true;
   }
   Remote* remote() const { return remote_; }
+  /// The kernel that runs this host's end of a channel between hosts (set_remote()).
+  Kernel& remote_kernel() const { return *writer_kernel_; }
   /// Whether this host has the writing end of a channel between hosts.
   bool writes_here() const { return writes_here_; }
   // The transport's entry points, called from its own threads (csp/remote.hpp).

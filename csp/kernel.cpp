@@ -227,6 +227,27 @@ void Kernel::post(std::function<void()> fn) {
   clock_->wake();
 }
 
+bool Kernel::runs_here() const { return t_running == this; }
+
+void Kernel::when_idle(void (*fn)(void*), void* arg) {
+  for (const auto& w : idle_) {
+    if (w.first == fn && w.second == arg) return;
+  }
+  idle_.emplace_back(fn, arg);
+}
+
+void Kernel::run_idle() noexcept {
+  // Swapped out first: the work may ask for more (it runs at the next idle moment).
+  if (idle_.empty()) return;
+  std::vector<std::pair<void (*)(void*), void*>> work;
+  work.swap(idle_);
+  for (const auto& [fn, arg] : work) fn(arg);
+  if (idle_.empty()) {  // keep the capacity
+    work.clear();
+    idle_.swap(work);
+  }
+}
+
 void Kernel::drain_posts() {
   std::vector<std::function<void()>> work;
   {
@@ -270,6 +291,10 @@ bool Kernel::fire_due(Time until) {
 
 void Kernel::run_borrowed(std::function<void()>& fn) {
   const Running here(this);
+  struct Idle {
+    Kernel* k;
+    ~Idle() { k->run_idle(); }
+  } idle{this};
   // What goes wrong here is the kernel's thread's to report (it throws it from
   // run_until), not the posting thread's: a transport's thread is no place to unwind.
   try {
@@ -325,7 +350,12 @@ Kernel::Stop Kernel::run_until(Time limit) {
   const bool lend = wall && run_posts_here_;
   std::unique_lock baton(baton_, std::defer_lock);
   if (lend) baton.lock();
+  struct Idle {  // when it returns or throws, under the baton
+    Kernel* k;
+    ~Idle() { k->run_idle(); }
+  } idle{this};
   auto wait_until = [&](Time t) {
+    run_idle();
     if (!lend) return clock_->wait_until(t);
     parked_ = true;
     parked_until_ = t;

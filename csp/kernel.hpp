@@ -235,6 +235,16 @@ class Kernel {
   /// set before run_until().
   void run_posts_here(bool on) { run_posts_here_ = on; }
 
+  /// Work held back until the kernel has nothing left to run at this instant: run
+  /// before it waits on its clock, at the end of a borrowed run (run_posts_here), and
+  /// when run_until() returns or throws. A transport that sends together what one
+  /// instant produced does its sending here (csp/dds: the three torque commands of a
+  /// period leave in one packet). From the thread running the kernel (runs_here());
+  /// `fn(arg)` runs once however often it is asked for before then, and must not throw.
+  void when_idle(void (*fn)(void*), void* arg);
+  /// Whether the calling thread is running this kernel now (its own or a borrowed run).
+  bool runs_here() const;
+
   /// Writes a Chrome trace-event JSON file of the run (opens in Perfetto).
   void trace_to(const std::string& path);
   /// Keeps only the trace's hash (for determinism checks), writing nothing.
@@ -315,6 +325,8 @@ class Kernel {
   // (a 1 kHz loop's outputs) reuses its branches' lanes instead of one per process.
   std::unordered_map<std::string, std::uint64_t> trace_lanes_;
   void trace_lane(ProcessState* p);
+  std::vector<std::pair<void (*)(void*), void*>> idle_;  // when_idle()'s, in order
+  void run_idle() noexcept;
   std::mutex post_mutex_;
   std::vector<std::function<void()>> posted_;
   std::atomic<bool> has_posts_{false};

@@ -53,21 +53,59 @@ std::string cyclone_config(const HostConfig& c) {
       R"(<Discovery><ParticipantIndex>{}</ParticipantIndex><MaxAutoParticipantIndex>{}</MaxAutoParticipantIndex>)"
       R"(<Peers>{}</Peers><LeaseDuration>{}ms</LeaseDuration></Discovery>)"
       R"(<SharedMemory><Enable>false</Enable></SharedMemory>)"
+      // Samples wait in their writer until dds_write_flush (Host::Impl::write): what one
+      // moment sends to a peer goes in one packet.
+      R"(<Internal><WriteBatch>true</WriteBatch></Internal>)"
       R"(</Domain></CycloneDDS>)",
       iface, c.participants[c.self], max_index + 1, peer_list, std::max<Time>(1, c.lease_ns / 1'000'000));
 }
 
 void Crossing::send(std::span<const std::uint8_t> bytes, Time modelled_ns, std::uint64_t seq) {
-  host->write(peer, Kind::data, id, seq, modelled_ns, 0, bytes);
+  host->write_channel(*this, Kind::data, seq, modelled_ns, bytes);
 }
-void Crossing::acknowledge(Time modelled_ns, std::uint64_t seq) { host->write(peer, Kind::ack, id, seq, modelled_ns, 0); }
-void Crossing::poison() { host->write(peer, Kind::poison, id, 0, 0, 0); }
+void Crossing::acknowledge(Time modelled_ns, std::uint64_t seq) { host->write_channel(*this, Kind::ack, seq, modelled_ns); }
+void Crossing::poison() { host->write_channel(*this, Kind::poison, 0, 0); }
+
+void Host::Impl::write_channel(Crossing& c, Kind kind, std::uint64_t seq, std::int64_t modelled,
+                               std::span<const std::uint8_t> payload) {
+  write(c.peer, kind, c.id, seq, modelled, 0, payload, false);
+  // Marked after the write: a flush that sees the mark sends the frame.
+  if (t_receiving == this) {
+    unsent[c.peer].store(true, std::memory_order_release);
+    return;
+  }
+  Kernel& k = c.channel->remote_kernel();
+  if (k.runs_here()) {
+    unsent[c.peer].store(true, std::memory_order_release);
+    k.when_idle(&Impl::flush_unsent_fn, this);
+    return;
+  }
+  dds_write_flush(writers[c.peer]);
+}
+
+void Host::Impl::flush_unsent() noexcept {
+  for (std::size_t p = 0; p < writers.size(); ++p) {
+    if (unsent[p].load(std::memory_order_relaxed) && unsent[p].exchange(false, std::memory_order_acq_rel)) {
+      dds_write_flush(writers[p]);
+    }
+  }
+}
 
 namespace {
 
 void on_data(dds_entity_t reader, void* arg) {
   const Callback handover;
   auto* ctx = static_cast<ReaderContext*>(arg);
+  // What the frames make ready may run here and answer (acknowledgements, the next
+  // message): sent together once every frame taken is handled.
+  struct Receiving {
+    Host::Impl* host;
+    explicit Receiving(Host::Impl* h) : host(h) { t_receiving = h; }
+    ~Receiving() {
+      t_receiving = nullptr;
+      host->flush_unsent();
+    }
+  } receiving(ctx->host);
   constexpr int kBatch = 32;
   for (;;) {
     void* samples[kBatch] = {};
@@ -258,6 +296,7 @@ Host::Host(HostConfig c) : impl_(std::make_unique<Impl>()), config_(std::move(c)
   const std::size_t n = config_.hosts.size();
   m.peers.resize(n);
   m.writers.assign(n, 0);
+  m.unsent = std::make_unique<std::atomic<bool>[]>(n);
   m.readers.assign(n, 0);
 }
 

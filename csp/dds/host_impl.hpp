@@ -73,6 +73,10 @@ struct ReaderContext {
   Host::Impl* host;
   std::size_t peer;
 };
+
+/// The host whose frames this thread is taking in (on_data, on Cyclone's thread): what
+/// they make ready, run here (Kernel::run_posts_here), sends its frames when they are done.
+inline thread_local Host::Impl* t_receiving = nullptr;
 }  // namespace detail
 
 struct Host::Impl {
@@ -111,8 +115,11 @@ struct Host::Impl {
   };
   std::map<std::uint32_t, Received> received;  // DATA frames, by channel
 
+  // The domain batches every writer's samples (Cyclone's WriteBatch) until its
+  // dds_write_flush: the start's and the stop's frames go at once (`now`), a channel's
+  // when the moment that made it is over (write_channel).
   void write(std::size_t peer, Kind kind, std::uint32_t channel, std::uint64_t seq, std::int64_t modelled,
-             std::int64_t aux, std::span<const std::uint8_t> payload = {}) {
+             std::int64_t aux, std::span<const std::uint8_t> payload = {}, bool now = true) {
     patchpanel_Frame f{};
     f.channel = channel;
     f.kind = static_cast<std::uint8_t>(kind);
@@ -126,7 +133,18 @@ struct Host::Impl {
     if (const dds_return_t rc = dds_write(writers[peer], &f); rc < 0) {
       detail::refuse(fmt::format("writing to host '{}'", config.hosts[peer]), rc);
     }
+    if (now) dds_write_flush(writers[peer]);
   }
+  // A channel's frame, held until what this moment sends to that peer goes in one
+  // packet: the end of the frames being taken in (on_data), or the kernel's idle moment
+  // (Kernel::when_idle: the three torque commands of a period, written by three PAR
+  // branches, leave together). From a thread that runs no kernel: at once.
+  void write_channel(Crossing& c, Kind kind, std::uint64_t seq, std::int64_t modelled,
+                     std::span<const std::uint8_t> payload = {});
+  // Whether a peer's writer holds frames not yet flushed; by peer index.
+  std::unique_ptr<std::atomic<bool>[]> unsent;
+  void flush_unsent() noexcept;
+  static void flush_unsent_fn(void* self) { static_cast<Impl*>(self)->flush_unsent(); }
   void write_host(std::size_t peer, Kind kind, std::int64_t aux, std::int64_t modelled = 0,
                   std::span<const std::uint8_t> payload = {}) {
     write(peer, kind, 0, ++host_seq, modelled, aux, payload);

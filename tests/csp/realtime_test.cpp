@@ -204,3 +204,71 @@ TEST_CASE("on the wall clock with run_posts_here a stream of posts does not keep
   stopper.join();
   CHECK(posts > 0);
 }
+
+// Kernel::when_idle: what a transport holds back to send together (csp/dds batches a
+// moment's frames to a peer into one packet) runs once the kernel has nothing left to
+// run at that instant: before it sleeps, after a borrowed run, and when run_until ends.
+namespace {
+struct IdleLog {
+  std::vector<std::string> events;
+  std::vector<std::thread::id> threads;
+};
+void note_idle(void* arg) {
+  auto* log = static_cast<IdleLog*>(arg);
+  log->events.push_back("idle");
+  log->threads.push_back(std::this_thread::get_id());
+}
+}  // namespace
+
+TEST_CASE("on the wall clock work asked for with when_idle runs once, when nothing more can run at that instant") {
+  test::Net n;
+  csp::RealtimeClock clock;
+  n.k.set_clock(&clock);
+  IdleLog log;
+  auto asks = [&](std::string name, csp::Time at) -> Process {
+    co_await csp::sleep_until(at);
+    CHECK(n.k.runs_here());
+    log.events.push_back(name);
+    n.k.when_idle(&note_idle, &log);
+    n.k.when_idle(&note_idle, &log);  // asked twice: runs once
+  };
+  n.k.spawn(n.p, asks("a", csp::milliseconds(5)), "a");
+  n.k.spawn(n.p, asks("b", csp::milliseconds(5)), "b");  // the same instant as a
+  n.k.spawn(n.p, asks("c", csp::milliseconds(30)), "c");
+  CHECK_FALSE(n.k.runs_here());
+  CHECK(n.k.run() == csp::Kernel::Stop::completed);
+  // a and b, then idle before the kernel sleeps until c's time; c's asking is served
+  // as the run ends.
+  CHECK(log.events == std::vector<std::string>{"a", "b", "idle", "c", "idle"});
+}
+
+TEST_CASE("on the wall clock with run_posts_here work asked for with when_idle in a borrowed run runs on the posting thread as it ends") {
+  test::Net n;
+  csp::RealtimeClock clock;
+  n.k.set_clock(&clock);
+  n.k.run_posts_here(true);
+  csp::Channel<int> c("from outside");
+  IdleLog log;
+  auto reader = [&]() -> Process {
+    try {
+      (void)co_await c.in().read();
+    } catch (const csp::Poisoned&) {
+      log.events.push_back("poisoned");
+      n.k.when_idle(&note_idle, &log);
+    }
+  };
+  n.k.spawn(n.p, reader(), "reader");
+  std::thread::id other_id;
+  std::vector<std::string> seen_after_post;
+  std::thread other([&] {
+    other_id = std::this_thread::get_id();
+    while (!clock.sleeping()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    n.k.post([&] { c.out().poison(); });
+    seen_after_post = log.events;  // the borrowed run, idle work included, is over
+  });
+  CHECK(n.k.run_until(csp::from_seconds(10)) == csp::Kernel::Stop::completed);
+  other.join();
+  REQUIRE(log.threads.size() == 1);
+  CHECK(log.threads[0] == other_id);
+  CHECK(seen_after_post == std::vector<std::string>{"poisoned", "idle"});
+}
