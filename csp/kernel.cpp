@@ -355,7 +355,6 @@ Kernel::Stop Kernel::run_until(Time limit) {
     ~Idle() { k->run_idle(); }
   } idle{this};
   auto wait_until = [&](Time t) {
-    run_idle();
     if (!lend) return clock_->wait_until(t);
     parked_ = true;
     parked_until_ = t;
@@ -380,6 +379,8 @@ Kernel::Stop Kernel::run_until(Time limit) {
     if (stopping_) throw failed();
     // pass 2 - CPUs that came free: next compute, or the processes parked for them.
     if (settle()) continue;
+    // What this pass held back to send together (when_idle), before anything else comes.
+    if (!idle_.empty()) run_idle();
     if (has_posts_.load(std::memory_order_acquire)) {
       drain_posts();
       continue;

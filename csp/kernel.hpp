@@ -235,10 +235,11 @@ class Kernel {
   /// set before run_until().
   void run_posts_here(bool on) { run_posts_here_ = on; }
 
-  /// Work held back until the kernel has nothing left to run at this instant: run
-  /// before it waits on its clock, at the end of a borrowed run (run_posts_here), and
-  /// when run_until() returns or throws. A transport that sends together what one
-  /// instant produced does its sending here (csp/dds: the three torque commands of a
+  /// Work held back until the kernel has run what was ready: run at the end of each of
+  /// its passes (every ready process run, before posts are taken or the clock waited
+  /// on), at the end of a borrowed run (run_posts_here), and when run_until() returns or
+  /// throws. A transport that sends together what one
+  /// pass produced does its sending here (csp/dds: the three torque commands of a
   /// period leave in one packet). From the thread running the kernel (runs_here());
   /// `fn(arg)` runs once however often it is asked for before then, and must not throw.
   void when_idle(void (*fn)(void*), void* arg);

@@ -187,7 +187,16 @@ void Host::Impl::receive(std::size_t peer, const patchpanel_Frame& f) {
     case Kind::ack:
     case Kind::poison: {
       auto it = crossings.find(f.channel);
-      if (it == crossings.end() || it->second->peer != peer) return;  // not a channel of this host's
+      if (it == crossings.end() || it->second->peer != peer) {  // a peer at fault
+        if (it == crossings.end()) {
+          std::fprintf(stderr, "patchpanel: host '%s': a frame for channel %u came from host '%s', which shares no such channel with it; dropped\n",
+                       config.hosts[config.self].c_str(), static_cast<unsigned>(f.channel), config.hosts[peer].c_str());
+        } else {
+          std::fprintf(stderr, "patchpanel: host '%s': a frame for channel '%s' came from host '%s', which has not its other end; dropped\n",
+                       config.hosts[config.self].c_str(), it->second->channel->name().c_str(), config.hosts[peer].c_str());
+        }
+        return;
+      }
       ChannelCore& ch = *it->second->channel;
       const bool data = f.kind == static_cast<std::uint8_t>(Kind::data);
       // A message goes only to the reader's host, an acknowledgement only to the

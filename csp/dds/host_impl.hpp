@@ -135,8 +135,8 @@ struct Host::Impl {
     }
     if (now) dds_write_flush(writers[peer]);
   }
-  // A channel's frame, held until what this moment sends to that peer goes in one
-  // packet: the end of the frames being taken in (on_data), or the kernel's idle moment
+  // A channel's frame, held until what this pass sends to that peer goes in one packet:
+  // the end of the frame being taken in (on_data), or the end of the kernel's pass
   // (Kernel::when_idle: the three torque commands of a period, written by three PAR
   // branches, leave together). From a thread that runs no kernel: at once.
   void write_channel(Crossing& c, Kind kind, std::uint64_t seq, std::int64_t modelled,

@@ -206,17 +206,20 @@ TEST_CASE("on the wall clock with run_posts_here a stream of posts does not keep
 }
 
 // Kernel::when_idle: what a transport holds back to send together (csp/dds batches a
-// moment's frames to a peer into one packet) runs once the kernel has nothing left to
-// run at that instant: before it sleeps, after a borrowed run, and when run_until ends.
+// pass's frames to a peer into one packet) runs once the kernel has run what was ready:
+// at the end of the pass, after a borrowed run, and when run_until ends.
 namespace {
 struct IdleLog {
   std::vector<std::string> events;
   std::vector<std::thread::id> threads;
+  std::vector<csp::Time> at;  // the clock's time when the idle work ran
+  csp::RealtimeClock* clock = nullptr;
 };
 void note_idle(void* arg) {
   auto* log = static_cast<IdleLog*>(arg);
   log->events.push_back("idle");
   log->threads.push_back(std::this_thread::get_id());
+  if (log->clock) log->at.push_back(log->clock->now());
 }
 }  // namespace
 
@@ -225,6 +228,7 @@ TEST_CASE("on the wall clock work asked for with when_idle runs once, when nothi
   csp::RealtimeClock clock;
   n.k.set_clock(&clock);
   IdleLog log;
+  log.clock = &clock;
   auto asks = [&](std::string name, csp::Time at) -> Process {
     co_await csp::sleep_until(at);
     CHECK(n.k.runs_here());
@@ -234,12 +238,15 @@ TEST_CASE("on the wall clock work asked for with when_idle runs once, when nothi
   };
   n.k.spawn(n.p, asks("a", csp::milliseconds(5)), "a");
   n.k.spawn(n.p, asks("b", csp::milliseconds(5)), "b");  // the same instant as a
-  n.k.spawn(n.p, asks("c", csp::milliseconds(30)), "c");
+  n.k.spawn(n.p, asks("c", csp::milliseconds(500)), "c");
   CHECK_FALSE(n.k.runs_here());
   CHECK(n.k.run() == csp::Kernel::Stop::completed);
-  // a and b, then idle before the kernel sleeps until c's time; c's asking is served
-  // as the run ends.
+  // a and b, then idle once, at the end of their pass, long before c's time (not after
+  // the kernel wakes for c); c's asking is served as the run ends.
   CHECK(log.events == std::vector<std::string>{"a", "b", "idle", "c", "idle"});
+  REQUIRE(log.at.size() == 2);
+  CHECK(log.at[0] < csp::milliseconds(500));
+  CHECK(log.at[1] >= csp::milliseconds(500));
 }
 
 TEST_CASE("on the wall clock with run_posts_here work asked for with when_idle in a borrowed run runs on the posting thread as it ends") {

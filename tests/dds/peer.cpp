@@ -53,6 +53,7 @@ constexpr std::uint64_t kPatterns = 2000;
 
 // This host's end of the crossing (cases repeat and backwards send frames through it by hand).
 csp::Remote* g_remote = nullptr;
+csp::Remote* g_stray = nullptr;  // case backwards, the reader's host: a channel only it has
 
 struct Result {
   std::vector<Time> round_trips;  // rtt: each write's time
@@ -131,6 +132,8 @@ Process reader(const std::string& c, csp::In<std::uint64_t> in, Result& r) {
       // it): the writer's host must drop it, and say so; then 10 values as usual.
       const std::uint64_t v = 99;
       g_remote->send(std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(&v), sizeof v), 0, 0);
+      // And one for a channel the writer's host does not have (only this host made it).
+      g_stray->send(std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(&v), sizeof v), 0, 0);
       for (int i = 0; i < 10; ++i) {
         const std::uint64_t got = co_await in.read();
         r.in_order = r.in_order && got == r.count++;
@@ -221,6 +224,11 @@ int main(int argc, char** argv) {
     csp::dds::Host host(cfg);
     g_remote = host.connect(1, writes ? 1 : 0, ch);
     ch.set_remote(g_remote, k, writes);
+    csp::Channel<std::uint64_t> stray("stray");
+    if (c == "backwards" && !writes) {
+      g_stray = host.connect(2, 0, stray);
+      stray.set_remote(g_stray, k, true);
+    }
     host.open();
     Result r;
     // High priority: its TIMER ticks in µs (low priority: 64 µs), for the round trips.

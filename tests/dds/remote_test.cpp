@@ -132,17 +132,19 @@ TEST_CASE("between OS processes a message delivered twice is taken once, and the
   CHECK(said >= 9);  // (the last may come after the reader has finished)
 }
 
-TEST_CASE("between OS processes a message sent the wrong way is dropped and said in one line") {
+TEST_CASE("between OS processes a message sent the wrong way, or for a channel the host does not have, is dropped and said in one line") {
   auto [w, r] = run_pair("backwards", 90);
   CHECK(w.num("count") == 10);
   CHECK(r.num("count") == 10);
   CHECK(r.num("in_order") == 1);
   CHECK(w.num("completed") == 1);
-  int said = 0;
+  int said = 0, stray = 0;
   for (const auto& l : w.lines) {
     if (l == "patchpanel: host 'writer': a message for channel 'writer->reader' came from host 'reader', which reads it; dropped") ++said;
+    if (l == "patchpanel: host 'writer': a frame for channel 2 came from host 'reader', which shares no such channel with it; dropped") ++stray;
   }
   CHECK(said == 1);
+  CHECK(stray == 1);  // a channel the writer's host does not have
 }
 
 TEST_CASE("between OS processes the clocks agree within 50 us on one machine") {
