@@ -300,9 +300,8 @@ via = "bus"
   }
 }
 
-TEST_CASE("the triangulator pairs each field's centroids and recovers the point") {
-  Rig rig;
-  std::string text = R"(
+// The triangulator on a T800, its measurements to a sink; the test adds its centroids.
+const char* const kTriangulatorRig = R"(
 [[processor]]
 id = "00"
 [[processor]]
@@ -321,6 +320,10 @@ from = "tri.measurement"
 to = "out.in"
 via = "bus"
 )";
+
+TEST_CASE("the triangulator pairs each field's centroids and recovers the point") {
+  Rig rig;
+  std::string text = kTriangulatorRig;
   const char* ports[4] = {"left0", "left1", "right0", "right1"};
   for (int i = 0; i < 4; ++i) {
     text += fmt::format("[[process]]\nname = \"c{}\"\ntype = \"centroid_source\"\nprocessor = \"h\"\nparams = {{ camera = {}, board = {} }}\n",
@@ -346,24 +349,7 @@ TEST_CASE("the triangulator gives up a centroid older than the four fields waiti
   g_script[0] = {1, 2, 3, 4, 0};
   g_script[1] = {0, 3};
   g_script[2] = {};
-  std::string text = R"(
-[[processor]]
-id = "00"
-[[processor]]
-id = "h"
-kind = "host"
-[[process]]
-name = "tri"
-type = "triangulator"
-processor = "00"
-[[process]]
-name = "out"
-type = "measurement_sink"
-processor = "h"
-[[channel]]
-from = "tri.measurement"
-to = "out.in"
-via = "bus"
+  std::string text = std::string(kTriangulatorRig) + R"(
 [[process]]
 name = "l"
 type = "centroid_script"
