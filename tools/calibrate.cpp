@@ -14,6 +14,7 @@
 
 #include "nodes/juggler.hpp"
 #include "juggle.hpp"
+#include "output.hpp"
 #include "topology/topology.hpp"
 
 namespace tools {
@@ -144,7 +145,7 @@ void prepare_calibration(nodes::Scenario& s, const std::string& path, bool uncal
         fmt::format("the calibration did not converge ({}); give --calibration FILE or --uncalibrated", r.fit.why));
   }
   if (say) {
-    fmt::print(stderr, "calibrated first (no --calibration given): {} poses, {:.2f} mm rms over the juggle's volume ({:.0f} mm "
+    tools::say("calibrated first (no --calibration given): {} poses, {:.2f} mm rms over the juggle's volume ({:.0f} mm "
                        "uncalibrated), gravity within {:.1f} mrad ({:.1f} uncalibrated), {:.2f} s\n", r.poses_seen,
                r.after.triangulation_rms_mm, r.before.triangulation_rms_mm, r.gravity_after_rad * 1e3, r.gravity_before_rad * 1e3,
                r.seconds);
@@ -161,7 +162,7 @@ int calibrate(const CalibrateOptions& o) {
   writable_keeping(o.out_path, "--out");
   nodes::Scenario sc = nodes::scenario_from(topo, o.seed);
   if (!nodes::needs_calibration(sc)) {
-    fmt::print(stderr, "note: this world is built to its drawings (every calibration error 0): the fit should find them\n");
+    say("note: this world is built to its drawings (every calibration error 0): the fit should find them\n");
   }
   const sim::Cost cost = o.cost == "workspace" ? sim::Cost::workspace : sim::Cost::image;
   nodes::Scenario other = sc;  // the other cost, from the same guesses, for the trace
@@ -189,7 +190,7 @@ int calibrate(const CalibrateOptions& o) {
     if (!t.flush()) throw UsageError(fmt::format("--trace {}: could not be written", o.trace_path));
   }
   if (!r.fit.converged) {
-    fmt::print(stderr, "patchpanel: the calibration did not converge: {}\n", r.fit.why);
+    say("patchpanel: the calibration did not converge: {}\n", r.fit.why);
     return 1;
   }
   const std::string header = fmt::format(

@@ -115,7 +115,7 @@ void Distribution::join() {
     }
     if (d->on_stop) d->on_stop(peer);
   };
-  d->host->on_refused = [h = host_](const std::string& line) { fmt::print(stderr, "patchpanel: host '{}': {}\n", h, line); };
+  d->host->on_refused = [h = host_](const std::string& line) { say("patchpanel: host '{}': {}\n", h, line); };
   d->host->on_lost = [d](const std::string& peer) {
     {
       const std::lock_guard lock(d->mutex);
@@ -284,7 +284,7 @@ int launch(const LaunchOptions& o) {
     }
   } cleanup{tmp};
   if (interrupted()) {
-    fmt::print(stderr, "patchpanel: interrupted before the run started; nothing ran\n");
+    say("patchpanel: interrupted before the run started; nothing ran\n");
     return 130;
   }
 
@@ -365,7 +365,7 @@ int launch(const LaunchOptions& o) {
     records.push_back(std::move(h));
   }
   if (records.empty()) {
-    fmt::print(stderr, "patchpanel: launch: no host wrote its record\n");
+    say("patchpanel: launch: no host wrote its record\n");
     return 1;
   }
   std::sort(lost.begin(), lost.end());
@@ -379,7 +379,7 @@ int launch(const LaunchOptions& o) {
     for (const auto& l : lost) who += (who.empty() ? "'" : ", '") + l + "'";
     std::string how;
     for (const auto& k : killed) how += (how.empty() ? "" : ", ") + k;
-    fmt::print(stderr, "patchpanel: launch: lost host {}{}\n", who.empty() ? how : who,
+    say("patchpanel: launch: lost host {}{}\n", who.empty() ? how : who,
                how.empty() ? "" : fmt::format("; ended by a signal: {}", how));
     return 3;
   }

@@ -43,7 +43,7 @@ void on_signal(int) {
 }
 
 int interrupted_start() {
-  fmt::print(stderr, "patchpanel: interrupted before the run started; nothing ran\n");
+  say("patchpanel: interrupted before the run started; nothing ran\n");
   return 130;
 }
 
@@ -189,7 +189,7 @@ int run(const RunOptions& o) {
     const std::lock_guard lock(plant->mutex);
     const ApexStats s = apex_stats(*plant, {target.x(), target.y(), target.z()});
     const std::string apex = s.n ? fmt::format("apex error {:.1f} cm rms", s.height_rms * 100) : std::string("no apex error yet");
-    fmt::print(stderr, "{}t = {:.0f} / {:.0f} s: {} impacts, {} hits, {} drops, longest run {} hit{}, {}, {:.0f}x real time{}",
+    say("{}t = {:.0f} / {:.0f} s: {} impacts, {} hits, {} drops, longest run {} hit{}, {}, {:.0f}x real time{}",
                tty ? "\r" : "", t, o.duration_s, plant->impacts, plant->hits, plant->drops, plant->longest_run_hits,
                plant->longest_run_hits == 1 ? "" : "s", apex, t / std::max(1e-9, wall()), tty ? "  " : "\n");
   };
@@ -230,7 +230,7 @@ int run(const RunOptions& o) {
       if (t >= o.duration_s) break;
     }
   }
-  if (o.progress && tty) fmt::print(stderr, "\n");
+  if (o.progress && tty) say("\n");
   g_kernel = nullptr;
   const double wall_s = wall();
   rusage ru{};
@@ -313,7 +313,7 @@ int run(const RunOptions& o) {
   if (!lost.empty()) {
     std::string who;
     for (const auto& l : lost) who += (who.empty() ? "'" : ", '") + l + "'";
-    fmt::print(stderr, "patchpanel: host '{}': lost host {} (its lease of {} ms ran out); stopped{}\n", o.host, who,
+    say("patchpanel: host '{}': lost host {} (its lease of {} ms ran out); stopped{}\n", o.host, who,
                topo.lease_ms, actuators_here ? ", actuators torque-off" : "");
     return 3;
   }
@@ -480,7 +480,7 @@ int trials(const TrialOptions& o) {
   if (picture.open()) {
     write_png(picture.file(), picture.path(), trials_picture(starts, apex, box_xy, z_min, z_max));
     if (const std::string e = picture.close(); !e.empty()) {
-      fmt::print(stderr, "patchpanel: {}\n", e);
+      say("patchpanel: {}\n", e);
       return 1;
     }
     fmt::print("picture: {}\n", o.picture_path);
@@ -494,7 +494,7 @@ int topo(const std::string& path, const std::string& dot_path) {
   nodes::register_juggler(registry);
   const topology::Topology t = topology::load(path, registry);  // the same validation as `run`
   if (g_interrupted) {
-    fmt::print(stderr, "patchpanel: interrupted while loading; nothing printed\n");
+    say("patchpanel: interrupted while loading; nothing printed\n");
     return 130;
   }
   Output dot(dot_path, "--dot");
@@ -502,7 +502,7 @@ int topo(const std::string& path, const std::string& dot_path) {
   if (dot.open()) {
     dot.write(topology::dot(t, registry));
     if (const std::string e = dot.close(); !e.empty()) {
-      fmt::print(stderr, "patchpanel: {}\n", topology::one_line(e));
+      say("patchpanel: {}\n", topology::one_line(e));
       return 1;
     }
     fmt::print("DOT written to {}\n", dot_path);

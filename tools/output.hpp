@@ -1,9 +1,12 @@
 // tools/output.hpp: an output file of a command, opened first and checked at the end.
 #pragma once
 
+#include <fmt/format.h>
+
 #include <cstdio>
 #include <string>
 #include <string_view>
+#include <utility>
 
 namespace cv {
 class Mat;
@@ -33,6 +36,16 @@ class Output {
   std::FILE* file_ = nullptr;
   int errno_ = 0;
 };
+
+/// Writes to standard error, for the user's eyes: progress, warnings, the one line of a
+/// failure. A standard error that cannot be written (a full disk under `2>>log`, a
+/// closed pipe) loses what was to be said, never the run: fmt::print would throw, and
+/// the run would end without its outputs (or abort, thrown again while reporting).
+template <class... A>
+void say(fmt::format_string<A...> f, A&&... args) {
+  const std::string s = fmt::format(f, std::forward<A>(args)...);
+  (void)std::fwrite(s.data(), 1, s.size(), stderr);
+}
 
 /// Writes an 8-bit BGR image to `file` as PNG; throws std::runtime_error naming `path`.
 void write_png(std::FILE* file, const std::string& path, const cv::Mat& bgr);

@@ -17,6 +17,7 @@
 #include "certs.hpp"
 #endif
 #include "juggle.hpp"
+#include "output.hpp"
 #include "options.hpp"
 #include "sweep.hpp"
 #include "topology/topology.hpp"
@@ -233,7 +234,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     if (e.get_exit_code() == 0) return app.exit(e);  // --help
     // CLI11's message may hold a name of any length (a path): cut like every name.
-    fmt::print(stderr, "patchpanel: {}; see 'patchpanel --help'\n", topology::shown(e.what()));
+    tools::say("patchpanel: {}; see 'patchpanel --help'\n", topology::shown(e.what()));
     return 2;
   }
   // The subcommand: bad input is exit status 2, a failure while running 1.
@@ -299,23 +300,23 @@ int main(int argc, char** argv) {
         fmt::print("commstime ({} delta): {} loops in {:.3f} s wall: {:.1f} ns per loop, {:.2f} ns per communication\n",
                    par_delta ? "PAR" : "SEQ", r.loops, r.wall_seconds, r.ns_per_loop(), r.ns_per_comm());
         if (r.last_value != r.loops - 1) {
-          fmt::print(stderr, "patchpanel: commstime: last value {} but expected {}\n", r.last_value, r.loops - 1);
+          tools::say("patchpanel: commstime: last value {} but expected {}\n", r.last_value, r.loops - 1);
           return 1;
         }
         if (!r.trace_error.empty()) {
-          fmt::print(stderr, "patchpanel: {}\n", topology::one_line(r.trace_error));
+          tools::say("patchpanel: {}\n", topology::one_line(r.trace_error));
           return 1;
         }
         if (!trace.empty()) fmt::print("trace written to {}\n", trace);
       }
     } catch (const topology::Error& e) {
-      fmt::print(stderr, "{}\n", e.what());  // bad input: one line, file:line:col first
+      tools::say("{}\n", e.what());  // bad input: one line, file:line:col first
       return 2;
     } catch (const tools::UsageError& e) {
-      fmt::print(stderr, "patchpanel: {}\n", topology::one_line(e.what()));
+      tools::say("patchpanel: {}\n", topology::one_line(e.what()));
       return 2;
     } catch (const std::exception& e) {
-      fmt::print(stderr, "patchpanel: {}\n", topology::one_line(e.what()));
+      tools::say("patchpanel: {}\n", topology::one_line(e.what()));
       return 1;
     }
     return 0;
@@ -323,7 +324,7 @@ int main(int argc, char** argv) {
   const int status = dispatch();
   // Standard output may be a full disk or a closed pipe: that is a failure too.
   if (std::fflush(stdout) != 0 || std::ferror(stdout)) {
-    fmt::print(stderr, "patchpanel: cannot write standard output: {}\n", std::strerror(errno));
+    tools::say("patchpanel: cannot write standard output: {}\n", std::strerror(errno));
     return status == 0 ? 1 : status;
   }
   return status;

@@ -10,6 +10,7 @@
 #include <set>
 
 #include "juggle.hpp"
+#include "output.hpp"
 #include "topology/topology.hpp"
 
 namespace tools {
@@ -400,7 +401,7 @@ int write_outputs(const Merge& m, Output& summary, Output& figure, Output& log,
   if (!failed.empty()) {
     std::string line;
     for (const auto& f : failed) line += (line.empty() ? "" : "; ") + f;
-    fmt::print(stderr, "patchpanel: {}\n", topology::one_line(line));
+    say("patchpanel: {}\n", topology::one_line(line));
     return 1;
   }
   return 0;

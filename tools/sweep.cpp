@@ -27,6 +27,7 @@
 #include <set>
 
 #include "juggle.hpp"
+#include "output.hpp"
 #include "nodes/juggler.hpp"
 #include "nodes/scenario.hpp"
 #include "sim/camera.hpp"
@@ -153,7 +154,7 @@ class Runner {
       running_.clear();
     }
     elapsed_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    if (progress_ && tty_ && total_) fmt::print(stderr, "\n");
+    if (progress_ && tty_ && total_) say("\n");
     return !g_stop;
   }
 
@@ -197,10 +198,10 @@ class Runner {
     try {
       status = tools::run(o);
     } catch (const topology::Error& e) {
-      fmt::print(stderr, "{}\n", e.what());
+      say("{}\n", e.what());
       status = 2;
     } catch (const std::exception& e) {
-      fmt::print(stderr, "patchpanel: {}\n", topology::one_line(e.what()));
+      say("patchpanel: {}\n", topology::one_line(e.what()));
     }
     std::fflush(nullptr);
     _exit(status);
@@ -244,7 +245,7 @@ class Runner {
     const bool last = done_ == total_;
     if (!tty_ && !last && t - last_shown_ < 5) return;  // a log file: a line every 5 s
     last_shown_ = t;
-    fmt::print(stderr, "{}sweep: {}{}/{} runs, {:.2f} runs/s, {} elapsed, ETA {}{}{}", tty_ ? "\r" : "", what_, done_, total_,
+    say("{}sweep: {}{}/{} runs, {:.2f} runs/s, {} elapsed, ETA {}{}{}", tty_ ? "\r" : "", what_, done_, total_,
                rate, fmt_duration(t), fmt_duration((total_ - done_) / std::max(rate, 1e-9)),
                failed_ ? fmt::format(", {} failed", failed_) : "", tty_ ? "   " : "\n");
   }
@@ -582,9 +583,9 @@ int sweep(const SweepOptions& o) {
              runner.ran() / std::max(timing.elapsed_s, 1e-9), timing.jobs, timing.jobs == 1 ? "" : "s", 100 * overhead,
              runner.failed() ? fmt::format(", {} failed (their status in runs.csv)", runner.failed()) : "");
   fmt::print("results: {}/runs.csv, {}/points.csv, {}/report.md\n", o.out, o.out, o.out);
-  if (!problem.empty()) fmt::print(stderr, "patchpanel: sweep: {}\n", problem);
+  if (!problem.empty()) say("patchpanel: sweep: {}\n", problem);
   if (stopped) {
-    fmt::print(stderr, "patchpanel: sweep: interrupted; {} finished runs kept; go on with --resume\n", table.rows.size());
+    say("patchpanel: sweep: interrupted; {} finished runs kept; go on with --resume\n", table.rows.size());
     return 130;
   }
   return runner.failed() || !problem.empty() ? 1 : 0;
@@ -647,8 +648,8 @@ int sweep_merge(const std::vector<std::string>& dirs, const std::string& out, co
   const std::size_t expected = plan.points() * plan.seeds;
   fmt::print("sweep merge: {} of {} runs from {} director{} into {}\n", all.rows.size(), expected, dirs.size(),
              dirs.size() == 1 ? "y" : "ies", out);
-  if (!problem.empty()) fmt::print(stderr, "patchpanel: sweep merge: {}\n", problem);
-  if (all.rows.size() < expected) fmt::print(stderr, "patchpanel: sweep merge: {} runs are missing (a shard not merged, or not finished)\n", expected - all.rows.size());
+  if (!problem.empty()) say("patchpanel: sweep merge: {}\n", problem);
+  if (all.rows.size() < expected) say("patchpanel: sweep merge: {} runs are missing (a shard not merged, or not finished)\n", expected - all.rows.size());
   return problem.empty() ? 0 : 1;
 }
 

@@ -175,6 +175,26 @@ def case_full_disk():
         failures.append(f"stdout: {out!r}")
     expect(["commstime", "--loops", "1000", "--trace", "/dev/full"], 1,
            "patchpanel: trace: cannot write '/dev/full': No space left on device")
+    # A standard error that cannot be written (`2>>log` on a full disk) loses what was to
+    # be said, not the run: the first progress line used to throw, the run ended without
+    # its summary, and reporting that threw again (abort, exit 134). On one thread and on
+    # a thread per processor; and a bad file is still exit 2.
+    for extra in ([], ["--clock", "realtime", "--threads", "0"]):
+        if os.path.exists("err_full.json"):
+            os.remove("err_full.json")
+        with open("/dev/full", "w") as full:
+            p = subprocess.run([PATCHPANEL, "run", yale(), "--duration", "1.5", "--summary-json", "err_full.json"] + extra,
+                               stdout=subprocess.PIPE, stderr=full, timeout=60)
+        if p.returncode != 0 or not os.path.exists("err_full.json") or b"summary: err_full.json" not in p.stdout:
+            failures.append(f"run {extra} with standard error full: exit {p.returncode}, stdout {p.stdout!r}")
+        else:
+            with open("err_full.json") as f:
+                if json.load(f).get("sim_seconds") != 1.5:
+                    failures.append(f"run {extra} with standard error full: the summary is not of the whole run")
+    with open("/dev/full", "w") as full:
+        p = subprocess.run([PATCHPANEL, "topo", "no_such_file.toml"], stdout=subprocess.PIPE, stderr=full, timeout=30)
+    if p.returncode != 2:
+        failures.append(f"topo of a missing file with standard error full: exit {p.returncode} (2 expected)")
 
 
 def case_one_line():
