@@ -54,7 +54,7 @@ std::string cyclone_config(const HostConfig& c) {
       R"(<Peers>{}</Peers><LeaseDuration>{}ms</LeaseDuration></Discovery>)"
       R"(<SharedMemory><Enable>false</Enable></SharedMemory>)"
       // Samples wait in their writer until dds_write_flush (Host::Impl::write): what one
-      // moment sends to a peer goes in one packet.
+      // pass of the kernel sends to a peer goes in one packet.
       R"(<Internal><WriteBatch>true</WriteBatch></Internal>)"
       R"(</Domain></CycloneDDS>)",
       iface, c.participants[c.self], max_index + 1, peer_list, std::max<Time>(1, c.lease_ns / 1'000'000));
@@ -69,18 +69,16 @@ void Crossing::poison() { host->write_channel(*this, Kind::poison, 0, 0); }
 void Host::Impl::write_channel(Crossing& c, Kind kind, std::uint64_t seq, std::int64_t modelled,
                                std::span<const std::uint8_t> payload) {
   write(c.peer, kind, c.id, seq, modelled, 0, payload, false);
-  // Marked after the write: a flush that sees the mark sends the frame.
-  if (t_receiving == this) {
-    unsent[c.peer].store(true, std::memory_order_release);
-    return;
-  }
-  Kernel& k = c.channel->remote_kernel();
-  if (k.runs_here()) {
-    unsent[c.peer].store(true, std::memory_order_release);
+  if (t_receiving != this) {  // on_data flushes when it is done; else the kernel's pass
+    Kernel& k = c.channel->remote_kernel();
+    if (!k.runs_here()) {  // a thread that runs no kernel: at once
+      dds_write_flush(writers[c.peer]);
+      return;
+    }
     k.when_idle(&Impl::flush_unsent_fn, this);
-    return;
   }
-  dds_write_flush(writers[c.peer]);
+  // Marked after the write: a flush that sees the mark sends the frame.
+  unsent[c.peer].store(true, std::memory_order_release);
 }
 
 void Host::Impl::flush_unsent() noexcept {

@@ -349,30 +349,16 @@ TEST_CASE("the triangulator gives up a centroid older than the four fields waiti
   g_script[0] = {1, 2, 3, 4, 0};
   g_script[1] = {0, 3};
   g_script[2] = {};
-  std::string text = std::string(kTriangulatorRig) + R"(
-[[process]]
-name = "l"
-type = "centroid_script"
-processor = "h"
-params = { camera = 0, script = 0 }
-[[channel]]
-from = "l.out"
-to = "tri.left0"
-via = "bus"
-[[process]]
-name = "r"
-type = "centroid_script"
-processor = "h"
-params = { camera = 1, script = 1 }
-[[channel]]
-from = "r.out"
-to = "tri.right0"
-via = "bus"
-)";
-  // The two inputs the script does not use, from sources that never send.
-  for (const char* port : {"left1", "right1"}) {
-    text += fmt::format("[[process]]\nname = \"idle_{0}\"\ntype = \"centroid_script\"\nprocessor = \"h\"\nparams = {{ camera = 1, script = 2 }}\n", port);
-    text += fmt::format("[[channel]]\nfrom = \"idle_{0}.out\"\nto = \"tri.{0}\"\nvia = \"bus\"\n", port);
+  // Each input from a scripted source: left0 and right0 send, the other two never do.
+  struct Source {
+    const char* port;
+    int camera, script;
+  };
+  std::string text = kTriangulatorRig;
+  for (const Source& src : {Source{"left0", 0, 0}, Source{"right0", 1, 1}, Source{"left1", 0, 2}, Source{"right1", 1, 2}}) {
+    text += fmt::format("[[process]]\nname = \"src_{0}\"\ntype = \"centroid_script\"\nprocessor = \"h\"\nparams = {{ camera = {1}, script = {2} }}\n",
+                        src.port, src.camera, src.script);
+    text += fmt::format("[[channel]]\nfrom = \"src_{0}.out\"\nto = \"tri.{0}\"\nvia = \"bus\"\n", src.port);
   }
   rig.build(text);
   rig.run_until(csp::milliseconds(100));
