@@ -280,6 +280,13 @@ class Channel final : public ChannelCore {
 
   /// Reads without waiting if a writer is there; throws Poisoned or on misuse.
   [[gnu::always_inline]] bool try_read(std::optional<T>& dst) {
+    if (!try_read_unless_poisoned(dst)) return false;
+    if (!dst) [[unlikely]] throw Poisoned(name_);
+    return true;
+  }
+  /// As try_read, but poison is an answer, not an exception: true with `dst` left
+  /// empty when the channel is poisoned (read_unless_poisoned()).
+  [[gnu::always_inline]] bool try_read_unless_poisoned(std::optional<T>& dst) {
     hold_reader(*detail::t_current);  // only processes communicate: t_current is set
     if (!slow_) [[likely]] {  // fast paths: a plain channel
       ProcessState* w = writer_.proc;
@@ -293,16 +300,17 @@ class Channel final : public ChannelCore {
     }
     return try_read_slow(dst);
   }
+  // Links, kernels apart, ALTs and poison; poison is `dst` left empty.
   [[gnu::noinline]] bool try_read_slow(std::optional<T>& dst) {
-    if (poisoned()) throw Poisoned(name_);
+    if (poisoned()) return true;
     if (link_ || crosses_kernels()) {
       if (link_) check_reader_end(detail::current());
       if (!arrived_) return false;
-      take(dst);
+      take_unless_poisoned(dst);
       return true;
     }
     if (!writer_.offered()) return false;
-    take(dst);
+    take_unless_poisoned(dst);
     return true;
   }
   /// Registers the running process as the waiting reader.
@@ -314,6 +322,14 @@ class Channel final : public ChannelCore {
   }
   /// Writes without waiting if a reader is there; throws Poisoned or on misuse.
   [[gnu::always_inline]] bool try_write(T& v) {
+    bool poisoned_now = false;
+    if (!try_write_unless_poisoned(v, poisoned_now)) return false;
+    if (poisoned_now) [[unlikely]] throw Poisoned(name_);
+    return true;
+  }
+  /// As try_write, but poison is an answer: true with `poisoned_now` set when the
+  /// channel is poisoned (write_unless_poisoned()).
+  [[gnu::always_inline]] bool try_write_unless_poisoned(T& v, bool& poisoned_now) {
     hold_writer(*detail::t_current);
     if (!slow_) [[likely]] {  // fast paths: a plain channel
       ProcessState* r = reader_.proc;
@@ -325,12 +341,13 @@ class Channel final : public ChannelCore {
         return true;
       }
     }
-    return try_write_slow(v);
+    return try_write_slow(v, poisoned_now);
   }
-  [[gnu::noinline]] bool try_write_slow(T& v) {
-    if (poisoned()) throw Poisoned(name_);
+  // Links, kernels apart, ALTs and poison; poison is `poisoned_now`.
+  [[gnu::noinline]] bool try_write_slow(T& v, bool& poisoned_now) {
+    if (poisoned()) return poisoned_now = true;
     if (link_ || crosses_kernels() || !reader_.offered()) return false;
-    give(std::move(v));
+    poisoned_now = !give_unless_poisoned(std::move(v));
     return true;
   }
   /// Registers the running process as the waiting writer (on a link: sends).
@@ -344,12 +361,16 @@ class Channel final : public ChannelCore {
 
   /// Takes the offered value; requires input_ready().
   void take(std::optional<T>& dst) {
-    if (poisoned()) throw Poisoned(name_);
+    if (!take_unless_poisoned(dst)) throw Poisoned(name_);
+  }
+  /// As take, but false (`dst` left empty) when the channel is poisoned.
+  bool take_unless_poisoned(std::optional<T>& dst) {
+    if (poisoned()) return false;
     if (arrived_) {
       dst.emplace();
       decode(pipe_ ? pipe_->flights.front().bytes.bytes() : bytes_.bytes(), *dst);
       acknowledge();
-      return;
+      return true;
     }
     Waiter w = std::exchange(writer_, {});
     if (w.alt) {
@@ -359,13 +380,19 @@ class Channel final : public ChannelCore {
       dst.emplace(std::move(*static_cast<T*>(w.slot)));
       detail::make_ready(w.proc);
     }
+    return true;
   }
   /// Hands `v` to the waiting reader; requires output_ready().
   void give(T v) {
-    if (poisoned()) throw Poisoned(name_);
+    if (!give_unless_poisoned(std::move(v))) throw Poisoned(name_);
+  }
+  /// As give, but false (nothing given) when the channel is poisoned.
+  bool give_unless_poisoned(T v) {
+    if (poisoned()) return false;
     Waiter r = std::exchange(reader_, {});
     static_cast<std::optional<T>*>(r.slot)->emplace(std::move(v));
     if (r.alt) r.alt->force(r.guard); else detail::make_ready(r.proc);
+    return true;
   }
 
  private:
@@ -404,6 +431,18 @@ struct ReadAwaiter {
     return std::move(*value);
   }
 };
+// read_unless_poisoned(): as ReadAwaiter, with poison an empty optional.
+template <class T>
+struct ReadUnlessPoisonedAwaiter {
+  Channel<T>* ch;
+  std::optional<T> value;
+  bool await_ready() { return ch->try_read_unless_poisoned(value); }
+  void await_suspend(std::coroutine_handle<>) { ch->wait_read(value); }
+  std::optional<T> await_resume() {
+    if (!value) detail::t_current->poisoned_wake_ = false;
+    return std::move(value);
+  }
+};
 template <class T>
 struct WriteAwaiter {
   Channel<T>* ch;
@@ -423,6 +462,24 @@ struct WriteAwaiter {
     }
   }
 };
+// write_unless_poisoned(): as WriteAwaiter, with poison the answer false.
+template <class T>
+struct WriteUnlessPoisonedAwaiter {
+  Channel<T>* ch;
+  T value;
+  bool waited = false;
+  bool poisoned_now = false;
+  bool await_ready() { return ch->try_write_unless_poisoned(value, poisoned_now); }
+  void await_suspend(std::coroutine_handle<>) {
+    ch->wait_write(value);
+    waited = true;
+  }
+  bool await_resume() {
+    if (!waited) return !poisoned_now;
+    ProcessState* p = detail::t_current;
+    return !std::exchange(p->poisoned_wake_, false);
+  }
+};
 // Records a link transfer in the trace; defined in kernel.cpp.
 void trace_link_send(Kernel& k, const Link& l, int dir, const std::string& channel,
                      std::size_t bytes, Time start, Time arrival, std::uint64_t flow);
@@ -439,6 +496,13 @@ class In : public InPortBase {
   explicit In(Channel<T>* c) { core_ = c; }
   /// c ? x: waits for a writer and returns its value.
   [[nodiscard]] detail::ReadAwaiter<T> read() const { return {&channel(), std::nullopt}; }
+  /// As read(), but poison is an answer rather than Poisoned: the value, or nothing
+  /// once the channel is poisoned. A process that ends this way ends normally: it
+  /// poisons what it chooses to. No C++ throw, so a network of such processes shuts
+  /// down by poison several times faster (docs/runtime.md, "Poison").
+  [[nodiscard]] detail::ReadUnlessPoisonedAwaiter<T> read_unless_poisoned() const {
+    return {&channel(), std::nullopt};
+  }
   void poison() const { channel().poison(); }
   const std::string& name() const { return channel().name(); }
   Channel<T>& channel() const {
@@ -455,6 +519,11 @@ class Out : public OutPortBase {
   explicit Out(Channel<T>* c) { core_ = c; }
   /// c ! v: waits until the reader has taken `v`.
   [[nodiscard]] detail::WriteAwaiter<T> write(T v) const { return {&channel(), std::move(v), false}; }
+  /// As write(), but poison is an answer rather than Poisoned: true once the reader
+  /// has taken `v`, false if the channel is (or becomes) poisoned first.
+  [[nodiscard]] detail::WriteUnlessPoisonedAwaiter<T> write_unless_poisoned(T v) const {
+    return {&channel(), std::move(v)};
+  }
   void poison() const { channel().poison(); }
   const std::string& name() const { return channel().name(); }
   Channel<T>& channel() const {

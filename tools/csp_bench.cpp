@@ -165,6 +165,13 @@ BENCHMARK(BM_SpawnMillion)->Unit(benchmark::kMillisecond)->Iterations(3);
 Process relay(csp::In<int> in, csp::Out<int> out) {
   for (;;) co_await out.write(co_await in.read());
 }
+// The same relay taking poison as an answer: it ends normally and poisons its output.
+Process answering_relay(csp::In<int> in, csp::Out<int> out) {
+  while (auto v = co_await in.read_unless_poisoned()) {
+    if (!co_await out.write_unless_poisoned(*v)) break;
+  }
+  out.poison();
+}
 Process poisoner(csp::Out<int> first, csp::In<int> last) {
   co_await first.write(1);
   (void)co_await last.read();  // the token has been round the ring once
@@ -173,7 +180,8 @@ Process poisoner(csp::Out<int> first, csp::In<int> last) {
 
 // A ring of a million relays, each blocked reading, shut down by poison: the time from
 // the poison to the kernel's return, per process. Setting up the ring is not timed.
-void BM_PoisonShutdownMillion(benchmark::State& state) {
+// The relays let Poisoned escape (one C++ throw each), or take it as an answer.
+void poison_shutdown(benchmark::State& state, Process (*make_relay)(csp::In<int>, csp::Out<int>)) {
   constexpr int kN = 1'000'000;
   double wall_ns = 0;
   for (auto _ : state) {
@@ -183,7 +191,7 @@ void BM_PoisonShutdownMillion(benchmark::State& state) {
     std::vector<std::unique_ptr<csp::Channel<int>>> ch;
     ch.reserve(kN + 1);
     for (int i = 0; i <= kN; ++i) ch.push_back(std::make_unique<csp::Channel<int>>());
-    for (int i = 0; i < kN; ++i) k.spawn(p, relay(ch[i]->in(), ch[i + 1]->out()));
+    for (int i = 0; i < kN; ++i) k.spawn(p, make_relay(ch[i]->in(), ch[i + 1]->out()));
     k.spawn(p, poisoner(ch[0]->out(), ch[kN]->in()));
     const auto started = Clock::now();
     state.ResumeTiming();
@@ -193,7 +201,10 @@ void BM_PoisonShutdownMillion(benchmark::State& state) {
   }
   state.counters["ns_per_process"] = wall_ns / static_cast<double>(state.iterations()) / kN;
 }
+void BM_PoisonShutdownMillion(benchmark::State& s) { poison_shutdown(s, relay); }
+void BM_PoisonShutdownMillionAnswered(benchmark::State& s) { poison_shutdown(s, answering_relay); }
 BENCHMARK(BM_PoisonShutdownMillion)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_PoisonShutdownMillionAnswered)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 // The floor under BM_PoisonShutdownMillion: one C++ throw caught one frame up, a million
 // times, of an empty type (Arg 0) and of a csp::Poisoned naming a channel as long as the

@@ -3,6 +3,7 @@
 #include <doctest/doctest.h>
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -136,6 +137,99 @@ TEST_CASE("poison over a link fails only a write not yet taken: every delivered 
   }
 }
 
+TEST_CASE("read_unless_poisoned and write_unless_poisoned answer poison instead of throwing") {
+  test::Net n;
+  csp::Channel<int> a("a"), b("b");
+  std::vector<int> got;
+  bool source_told = false, sink_told = false, relay_told = false;
+  auto source2 = [&](Out<int> out) -> Process {
+    for (int i = 0;; ++i) {
+      if (!co_await out.write_unless_poisoned(i)) break;  // waiting when poisoned
+    }
+    source_told = true;
+    // Already poisoned: answered at once, again and again.
+    CHECK_FALSE(co_await out.write_unless_poisoned(99));
+  };
+  auto relay2 = [&](In<int> in, Out<int> out) -> Process {
+    while (auto v = co_await in.read_unless_poisoned()) {
+      if (!co_await out.write_unless_poisoned(*v * 10)) {
+        in.poison();  // ending normally poisons nothing by itself: the process chooses
+        break;
+      }
+    }
+    relay_told = true;
+  };
+  auto sink2 = [&](In<int> in) -> Process {
+    for (int i = 0; i < 3; ++i) {
+      const std::optional<int> v = co_await in.read_unless_poisoned();
+      REQUIRE(v);
+      got.push_back(*v);
+    }
+    in.poison();
+    sink_told = !(co_await in.read_unless_poisoned());
+  };
+  n.k.spawn(n.p, source2(a.out()), "source");
+  n.k.spawn(n.q, relay2(a.in(), b.out()), "relay");
+  n.k.spawn(n.p, sink2(b.in()), "sink");
+  CHECK(n.k.run() == csp::Kernel::Stop::completed);
+  CHECK(got == std::vector<int>{0, 10, 20});
+  CHECK(source_told);
+  CHECK(relay_told);
+  CHECK(sink_told);
+  CHECK(n.k.live_processes() == 0);
+}
+
+TEST_CASE("a reader waiting in read_unless_poisoned is woken with nothing by poison, at the poison's time") {
+  test::Net n;
+  csp::Channel<int> a("a");
+  csp::Time woke = -1;
+  bool empty = false;
+  auto reader = [&](In<int> in) -> Process {
+    empty = !(co_await in.read_unless_poisoned());
+    woke = co_await csp::now();
+  };
+  auto poisoner = [&](Out<int> out) -> Process {
+    co_await test::pause_for(700);
+    out.poison();
+  };
+  n.k.spawn(n.p, reader(a.in()));
+  n.k.spawn(n.q, poisoner(a.out()));
+  n.k.run();
+  CHECK(empty);
+  CHECK(woke == 700);
+}
+
+TEST_CASE("over a link write_unless_poisoned is true for every write delivered, false only for one not taken") {
+  csp::Kernel k{1};
+  csp::Processor& a = k.add_processor("A", test::fine_t800());
+  csp::Processor& b = k.add_processor("B", test::fine_t800());
+  csp::LinkParams lp;
+  lp.latency_ns = 10'000;  // the acknowledgement is still on its way when the reader poisons
+  csp::Link& link = k.connect(a, 0, b, 0, lp);
+  csp::Channel<int> c("wire", &link);
+  int delivered = 0, refused = 0;
+  std::vector<int> got;
+  auto writer = [&](Out<int> out) -> Process {
+    for (int i = 0;; ++i) {
+      if (!co_await out.write_unless_poisoned(i)) break;
+      ++delivered;
+    }
+    ++refused;
+  };
+  auto reader = [&](In<int> in) -> Process {
+    for (int i = 0; i < 5; ++i) got.push_back(*co_await in.read_unless_poisoned());
+    in.poison();
+    CHECK_FALSE(co_await in.read_unless_poisoned());
+  };
+  k.spawn(a, writer(c.out()), "writer");
+  k.spawn(b, reader(c.in()), "reader");
+  k.run();
+  CHECK(got == std::vector<int>{0, 1, 2, 3, 4});
+  CHECK(delivered == 5);
+  CHECK(refused == 1);
+  CHECK(k.live_processes() == 0);
+}
+
 TEST_CASE("a ring of 100,000 processes shuts down by poison, every process ending") {
   constexpr int kN = 100'000;  // BM_PoisonShutdownMillion times a million
   test::Net n;
@@ -155,5 +249,33 @@ TEST_CASE("a ring of 100,000 processes shuts down by poison, every process endin
   n.k.spawn(n.q, poisoner(ch[0]->out(), ch[kN]->in()), "poisoner");
   n.k.run();
   CHECK(token == 1);
+  CHECK(n.k.live_processes() == 0);
+}
+
+TEST_CASE("a ring of 100,000 processes taking poison as an answer shuts down, every process ending") {
+  constexpr int kN = 100'000;  // BM_PoisonShutdownMillionAnswered times a million
+  test::Net n;
+  std::vector<std::unique_ptr<csp::Channel<int>>> ch;
+  ch.reserve(kN + 1);
+  for (int i = 0; i <= kN; ++i) ch.push_back(std::make_unique<csp::Channel<int>>());
+  int ended = 0;
+  auto relay2 = [&ended](In<int> in, Out<int> out) -> Process {
+    while (auto v = co_await in.read_unless_poisoned()) {
+      if (!co_await out.write_unless_poisoned(*v)) break;
+    }
+    out.poison();
+    ++ended;
+  };
+  for (int i = 0; i < kN; ++i) n.k.spawn(n.p, relay2(ch[i]->in(), ch[i + 1]->out()));
+  int token = 0;
+  auto poisoner = [&](Out<int> first, In<int> last) -> Process {
+    co_await first.write(1);
+    token = co_await last.read();
+    first.poison();
+  };
+  n.k.spawn(n.q, poisoner(ch[0]->out(), ch[kN]->in()), "poisoner");
+  CHECK(n.k.run() == csp::Kernel::Stop::completed);
+  CHECK(token == 1);
+  CHECK(ended == kN);
   CHECK(n.k.live_processes() == 0);
 }

@@ -235,6 +235,32 @@ TEST_CASE("on the wall clock poison crosses threads and ends both sides") {
   CHECK(n.a.live_processes() == 0);
 }
 
+TEST_CASE("on the wall clock poison taken as an answer crosses threads: every delivered write is true") {
+  Pair n;
+  csp::Channel<int> c("A->B");
+  c.set_kernels(&n.a, &n.b);
+  int read = 0, written = 0, refused = 0;
+  auto writer = [&]() -> Process {
+    while (co_await c.out().write_unless_poisoned(1)) ++written;
+    ++refused;
+  };
+  n.a.spawn(n.pa, writer());
+  auto reader = [&]() -> Process {
+    for (int i = 0; i < 10; ++i) read += *co_await c.in().read_unless_poisoned();
+    c.in().poison();
+    if (!co_await c.in().read_unless_poisoned()) ++read;
+  };
+  n.b.spawn(n.pb, reader());
+  csp::KernelThreads threads({&n.a, &n.b});
+  threads.start(csp::from_seconds(20));
+  threads.join();
+  CHECK(read == 11);
+  CHECK(written == 10);
+  CHECK(refused == 1);
+  CHECK(n.a.live_processes() == 0);
+  CHECK(n.b.live_processes() == 0);
+}
+
 TEST_CASE("on the wall clock a process failing on one thread stops every thread and is reported") {
   Pair n;
   auto proc10 = []() -> Process {
