@@ -137,8 +137,21 @@ int run(const RunOptions& o) {
   if (dist) dist->join();
   topology::Network net([&](const std::string& id) -> csp::Kernel& { return *kernel_of.at(id); }, topo, registry, run.get(),
                         dist ? &dist->share() : nullptr);
-  // However this ends, the node leaves the domain first: DDS's threads post into the
-  // channels and call back into this function's objects until then.
+  // However this ends, the kernels' threads have stopped before the network they run
+  // goes (an exception between their start and their join: a STOP that cannot be sent).
+  struct StopThreads {
+    csp::KernelThreads* t;
+    ~StopThreads() {
+      if (!t) return;
+      if (t->running()) t->request_stop();
+      try {
+        t->join();  // a no-op once joined
+      } catch (...) {  // the error already on its way out is the one to say
+      }
+    }
+  } stop_threads{threads.get()};
+  // And before that the node leaves the domain: DDS's threads post into the channels
+  // and call back into this function's objects until then.
   struct Leave {
     Distribution* d;
     ~Leave() {
