@@ -132,7 +132,8 @@ class ChannelCore {
   /// reader's host has decided the fate of the write in flight).
   void remote_poisoned();
 
-  /// Poisons the channel: every waiting party and every later operation gets Poisoned.
+  /// Poisons the channel: every waiting party and every later operation gets Poisoned
+  /// (or, in read_unless_poisoned() and write_unless_poisoned(), the answer "poisoned").
   void poison();
 
   /// A reader would not have to wait (or would be told of poison).
@@ -302,7 +303,10 @@ class Channel final : public ChannelCore {
   }
   // Links, kernels apart, ALTs and poison; poison is `dst` left empty.
   [[gnu::noinline]] bool try_read_slow(std::optional<T>& dst) {
-    if (poisoned()) return true;
+    if (poisoned()) {
+      dst.reset();
+      return true;
+    }
     if (link_ || crosses_kernels()) {
       if (link_) check_reader_end(detail::current());
       if (!arrived_) return false;
@@ -519,8 +523,9 @@ class Out : public OutPortBase {
   explicit Out(Channel<T>* c) { core_ = c; }
   /// c ! v: waits until the reader has taken `v`.
   [[nodiscard]] detail::WriteAwaiter<T> write(T v) const { return {&channel(), std::move(v), false}; }
-  /// As write(), but poison is an answer rather than Poisoned: true once the reader
-  /// has taken `v`, false if the channel is (or becomes) poisoned first.
+  /// As write(), but poison is an answer rather than Poisoned: true when the write
+  /// completes as write() would (the reader has taken `v`; on a pipelined link, `v`
+  /// has left the line, and poison may still drop it), false where write() throws.
   [[nodiscard]] detail::WriteUnlessPoisonedAwaiter<T> write_unless_poisoned(T v) const {
     return {&channel(), std::move(v)};
   }

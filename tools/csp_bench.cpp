@@ -178,8 +178,9 @@ Process poisoner(csp::Out<int> first, csp::In<int> last) {
   first.poison();
 }
 
-// A ring of a million relays, each blocked reading, shut down by poison: the time from
-// the poison to the kernel's return, per process. Setting up the ring is not timed.
+// A ring of a million relays shut down by poison once a token has been round it: the
+// time from the token's start to the kernel's return, per process. Setting up the
+// ring is not timed.
 // The relays let Poisoned escape (one C++ throw each), or take it as an answer.
 void poison_shutdown(benchmark::State& state, Process (*make_relay)(csp::In<int>, csp::Out<int>)) {
   constexpr int kN = 1'000'000;

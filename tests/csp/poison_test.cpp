@@ -141,12 +141,15 @@ TEST_CASE("read_unless_poisoned and write_unless_poisoned answer poison instead 
   test::Net n;
   csp::Channel<int> a("a"), b("b");
   std::vector<int> got;
-  bool source_told = false, sink_told = false, relay_told = false;
+  int refused_at = -1;
+  bool sink_told = false, relay_told = false;
   auto source2 = [&](Out<int> out) -> Process {
     for (int i = 0;; ++i) {
-      if (!co_await out.write_unless_poisoned(i)) break;  // waiting when poisoned
+      if (!co_await out.write_unless_poisoned(i)) {  // 4: waiting when the relay poisons
+        refused_at = i;
+        break;
+      }
     }
-    source_told = true;
     // Already poisoned: answered at once, again and again.
     CHECK_FALSE(co_await out.write_unless_poisoned(99));
   };
@@ -173,7 +176,8 @@ TEST_CASE("read_unless_poisoned and write_unless_poisoned answer poison instead 
   n.k.spawn(n.p, sink2(b.in()), "sink");
   CHECK(n.k.run() == csp::Kernel::Stop::completed);
   CHECK(got == std::vector<int>{0, 10, 20});
-  CHECK(source_told);
+  // 0-2 reached the sink; 3, taken by the relay, was refused by the poisoned b.
+  CHECK(refused_at == 4);
   CHECK(relay_told);
   CHECK(sink_told);
   CHECK(n.k.live_processes() == 0);
@@ -199,7 +203,42 @@ TEST_CASE("a reader waiting in read_unless_poisoned is woken with nothing by poi
   CHECK(woke == 700);
 }
 
-TEST_CASE("over a link write_unless_poisoned is true for every write delivered, false only for one not taken") {
+TEST_CASE("a process carries on after a poisoned answer: its next write that is taken is true") {
+  test::Net n;
+  csp::Channel<int> a("a"), b("b"), c("c"), d("d");
+  bool a_empty = false, b_ok = false, c_ok = true, d_ok = false;
+  int b_got = -1, d_got = -1;
+  // A read woken by poison, then a write that waits and is taken.
+  auto r = [&](In<int> ain, Out<int> bout) -> Process {
+    a_empty = !(co_await ain.read_unless_poisoned());
+    b_ok = co_await bout.write_unless_poisoned(5);
+  };
+  // A write woken by poison, then a write that waits and is taken.
+  auto w = [&](Out<int> cout, Out<int> dout) -> Process {
+    c_ok = co_await cout.write_unless_poisoned(1);
+    d_ok = co_await dout.write_unless_poisoned(2);
+  };
+  auto x = [&](Out<int> aout, In<int> bin, In<int> cin, In<int> din) -> Process {
+    co_await test::pause_for(100);
+    aout.poison();
+    cin.poison();
+    co_await test::pause_for(100);
+    b_got = co_await bin.read();
+    d_got = co_await din.read();
+  };
+  n.k.spawn(n.p, r(a.in(), b.out()), "r");
+  n.k.spawn(n.p, w(c.out(), d.out()), "w");
+  n.k.spawn(n.q, x(a.out(), b.in(), c.in(), d.in()), "x");
+  CHECK(n.k.run() == csp::Kernel::Stop::completed);
+  CHECK(a_empty);
+  CHECK(b_ok);
+  CHECK(b_got == 5);
+  CHECK_FALSE(c_ok);
+  CHECK(d_ok);
+  CHECK(d_got == 2);
+}
+
+TEST_CASE("over a link write_unless_poisoned is true for every write delivered, false for the one waiting untaken") {
   csp::Kernel k{1};
   csp::Processor& a = k.add_processor("A", test::fine_t800());
   csp::Processor& b = k.add_processor("B", test::fine_t800());
@@ -218,6 +257,7 @@ TEST_CASE("over a link write_unless_poisoned is true for every write delivered, 
   };
   auto reader = [&](In<int> in) -> Process {
     for (int i = 0; i < 5; ++i) got.push_back(*co_await in.read_unless_poisoned());
+    co_await test::pause_for(100'000);  // the sixth has arrived and waits, untaken
     in.poison();
     CHECK_FALSE(co_await in.read_unless_poisoned());
   };

@@ -26,16 +26,17 @@
 // start or the run failed (one line on stderr).
 #include <fmt/format.h>
 
-#include <algorithm>
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdint>
-#include <vector>
 #include <cstdio>
 #include <cstdlib>
+#include <optional>
 #include <span>
 #include <string>
+#include <vector>
 
 #include "csp/csp.hpp"
 #include "csp/dds/host.hpp"
@@ -116,6 +117,9 @@ Process writer(const std::string& c, csp::Out<std::uint64_t> out, Result& r) {
         ++r.count;
       }
       out.poison();
+    } else if (c == "answer") {  // poison taken as an answer: the reader poisons after 3
+      while (co_await out.write_unless_poisoned(r.count)) ++r.count;
+      r.poisoned = true;
     }
   } catch (const csp::Poisoned&) {
     r.poisoned = true;
@@ -149,6 +153,13 @@ Process reader(const std::string& c, csp::In<std::uint64_t> in, Result& r) {
         co_await csp::alt(csp::on(in, [&](std::uint64_t v) { r.in_order = r.in_order && v == r.count++; }),
                           csp::after(t + csp::milliseconds(10), [&] { ++r.timeouts; }));
       }
+    } else if (c == "answer") {
+      for (int i = 0; i < 3; ++i) {
+        const std::optional<std::uint64_t> v = co_await in.read_unless_poisoned();
+        r.in_order = r.in_order && v && *v == r.count++;
+      }
+      in.poison();
+      r.poisoned = !(co_await in.read_unless_poisoned());
     } else if (c == "poison_r") {
       for (int i = 0; i < 3; ++i) {
         const std::uint64_t v = co_await in.read();

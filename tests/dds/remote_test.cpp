@@ -99,6 +99,15 @@ TEST_CASE("between OS processes poison from the reader fails the write it did no
   CHECK(w.num("poisoned") == 1);
 }
 
+TEST_CASE("between OS processes poison taken as an answer: every delivered write is true, the one not taken false") {
+  auto [w, r] = run_pair("answer", 80);
+  CHECK(r.num("count") == 3);
+  CHECK(r.num("in_order") == 1);
+  CHECK(r.num("poisoned") == 1);  // its own read after its poison: empty
+  CHECK(w.num("count") == 3);     // three true; the fourth, not taken, false
+  CHECK(w.num("poisoned") == 1);
+}
+
 TEST_CASE("between OS processes 100,000 messages cross with none lost or repeated") {
   auto [w, r] = run_pair("burst", 86);
   CHECK(w.num("count") == 100000);

@@ -24,7 +24,7 @@ PATCHPANEL = SOURCE = WORK = HOSTS = None
 failures = []
 
 # Each case in a DDS domain of its own, so that ctest may run them beside each other (and
-# beside security_test.py's 61-68 and dds_tests' 81-90): the shipped file's domain 17
+# beside security_test.py's 61-68 and dds_tests' 80-90): the shipped file's domain 17
 # replaced in a copy.
 DOMAINS = {"juggles": 71, "pipelined": 72, "kill_vision": 73, "kill_control": 74, "kill_plant": 75,
            "stop_launch": 76, "stop_node": 77, "bad_input": 78, "namespaces": 79}
