@@ -118,23 +118,30 @@ TEST_CASE("a PAR whose branch was poisoned rethrows once every branch has finish
   CHECK(at == 500);
 }
 
-TEST_CASE("poison over a link fails only a write not yet taken: every delivered write completes") {
-  {
-    csp::Kernel k{1};
-    csp::Processor& a = k.add_processor("A", test::fine_t800());
-    csp::Processor& b = k.add_processor("B", test::fine_t800());
+namespace {
+// Two T800s and a channel "wire" over a link of 10 us between them.
+struct Linked {
+  static csp::LinkParams slow() {
     csp::LinkParams lp;
-    lp.latency_ns = 10'000;  // the acknowledgement is still on its way when the reader poisons
-    csp::Link& link = k.connect(a, 0, b, 0, lp);
-    csp::Channel<int> c("wire", &link);
-    int sent = 0;
-    std::vector<int> got;
-    k.spawn(a, source(c.out(), &sent), "source");
-    k.spawn(b, sink(c.in(), 5, &got), "sink");
-    k.run();
-    CHECK(got == std::vector<int>{0, 1, 2, 3, 4});
-    CHECK(sent == 5);  // the fifth write was taken before the poison: it completed
+    lp.latency_ns = 10'000;
+    return lp;
   }
+  csp::Kernel k{1};
+  csp::Processor& a = k.add_processor("A", test::fine_t800());
+  csp::Processor& b = k.add_processor("B", test::fine_t800());
+  csp::Channel<int> c{"wire", &k.connect(a, 0, b, 0, slow())};
+};
+}  // namespace
+
+TEST_CASE("poison over a link fails only a write not yet taken: every delivered write completes") {
+  Linked n;  // the acknowledgement is still on its way when the reader poisons
+  int sent = 0;
+  std::vector<int> got;
+  n.k.spawn(n.a, source(n.c.out(), &sent), "source");
+  n.k.spawn(n.b, sink(n.c.in(), 5, &got), "sink");
+  n.k.run();
+  CHECK(got == std::vector<int>{0, 1, 2, 3, 4});
+  CHECK(sent == 5);  // the fifth write was taken before the poison: it completed
 }
 
 TEST_CASE("read_unless_poisoned and write_unless_poisoned answer poison instead of throwing") {
@@ -239,13 +246,7 @@ TEST_CASE("a process carries on after a poisoned answer: its next write that is 
 }
 
 TEST_CASE("over a link write_unless_poisoned is true for every write delivered, false for the one waiting untaken") {
-  csp::Kernel k{1};
-  csp::Processor& a = k.add_processor("A", test::fine_t800());
-  csp::Processor& b = k.add_processor("B", test::fine_t800());
-  csp::LinkParams lp;
-  lp.latency_ns = 10'000;  // the acknowledgement is still on its way when the reader poisons
-  csp::Link& link = k.connect(a, 0, b, 0, lp);
-  csp::Channel<int> c("wire", &link);
+  Linked n;
   int delivered = 0, refused = 0;
   std::vector<int> got;
   auto writer = [&](Out<int> out) -> Process {
@@ -261,13 +262,13 @@ TEST_CASE("over a link write_unless_poisoned is true for every write delivered, 
     in.poison();
     CHECK_FALSE(co_await in.read_unless_poisoned());
   };
-  k.spawn(a, writer(c.out()), "writer");
-  k.spawn(b, reader(c.in()), "reader");
-  k.run();
+  n.k.spawn(n.a, writer(n.c.out()), "writer");
+  n.k.spawn(n.b, reader(n.c.in()), "reader");
+  n.k.run();
   CHECK(got == std::vector<int>{0, 1, 2, 3, 4});
   CHECK(delivered == 5);
   CHECK(refused == 1);
-  CHECK(k.live_processes() == 0);
+  CHECK(n.k.live_processes() == 0);
 }
 
 TEST_CASE("a ring of 100,000 processes shuts down by poison, every process ending") {
