@@ -23,9 +23,9 @@ topology::Where place(const topology::Topology& topo, const toml::node& n) { ret
 // Every number of the scenario is finite and in its range, or the file is refused.
 double checked(const toml::node& n, const std::string& what, double lo, double hi, const topology::Topology& topo) {
   if (!n.is_number()) throw topology::Error(place(topo, n), fmt::format("scenario {} must be a number", what));
-  const double v = *n.value<double>();
+  const double v = topology::number_of(n);
   if (!(v >= lo && v <= hi)) {  // NaN fails both
-    throw topology::Error(place(topo, n), fmt::format("scenario {} = {} is out of range; valid: {} to {}", what, v, lo, hi));
+    throw topology::Error(place(topo, n), fmt::format("scenario {} = {} is out of range; valid: {} to {}", what, topology::number_text(n), lo, hi));
   }
   return v;
 }
@@ -58,10 +58,10 @@ double ideal_or(const toml::table& t, const char* key, double fallback, double l
   const toml::node* n = t.get(key);
   if (!n) return fallback;
   if (!n->is_number()) throw topology::Error(place(topo, *n), fmt::format("scenario '{}' must be a number", key));
-  const double v = *n->value<double>();
+  const double v = topology::number_of(*n);
   if (!(v == 0 || (v >= lo && v <= hi))) {
     throw topology::Error(place(topo, *n),
-                          fmt::format("scenario '{}' = {} is out of range; valid: 0 (ideal) or {} to {}", key, v, lo, hi));
+                          fmt::format("scenario '{}' = {} is out of range; valid: 0 (ideal) or {} to {}", key, topology::number_text(*n), lo, hi));
   }
   return v;
 }

@@ -8,6 +8,8 @@
 #include <string_view>
 #include <unordered_map>
 
+#include "topology/reading.hpp"
+
 namespace topology {
 
 // ---- building -------------------------------------------------------------------------------
@@ -35,7 +37,7 @@ const toml::node* Context::param(const std::string& key, ParamDecl::Kind kind) c
 
 double Context::number(const std::string& key, double fallback) const {
   const toml::node* n = param(key, ParamDecl::Kind::number);
-  return n ? n->value<double>().value() : fallback;
+  return n ? number_of(*n) : fallback;
 }
 
 std::int64_t Context::integer(const std::string& key, std::int64_t fallback) const {

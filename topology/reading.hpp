@@ -4,6 +4,8 @@
 // file, what was expected and what was found.
 #pragma once
 
+#include <fmt/format.h>
+
 #include <optional>
 #include <string>
 #include <string_view>
@@ -17,6 +19,17 @@ namespace topology {
 Where where(const std::string& file, const toml::source_region& s);
 /// What a value is, for "found ..." in messages.
 std::string found(const toml::node& n);
+/// A TOML number (integer or float) as a double; an integer past 2^53 rounded, where
+/// toml++'s value<double>() gives nothing. Requires n.is_number().
+inline double number_of(const toml::node& n) {
+  if (const auto* i = n.as_integer()) return static_cast<double>(i->get());
+  return n.as_floating_point()->get();
+}
+/// A TOML number as written, for messages: an integer exactly, a float as fmt shows it.
+inline std::string number_text(const toml::node& n) {
+  if (const auto* i = n.as_integer()) return std::to_string(i->get());
+  return fmt::format("{}", n.as_floating_point()->get());
+}
 /// The tables of an array-of-tables key ([[processor]] and the like), each with only `keys`.
 std::vector<toml::table*> tables(toml::table& root, const char* key, const std::string& file,
                                  const std::vector<std::string>& keys);

@@ -112,9 +112,9 @@ void check_params(const toml::table& params, const ProcessType& type, const std:
       throw Error(w, fmt::format("{} must be an integer, found {}", what, found(*n)));
     }
     if (!n->is_number()) throw Error(w, fmt::format("{} must be a number, found {}", what, found(*n)));
-    const double v = *n->value<double>();
+    const double v = number_of(*n);
     if (!(v >= d.lo && v <= d.hi)) {
-      throw Error(w, fmt::format("{} = {} is out of range; valid: {} to {}", what, v, d.lo, d.hi));
+      throw Error(w, fmt::format("{} = {} is out of range; valid: {} to {}", what, number_text(*n), d.lo, d.hi));
     }
   }
 }

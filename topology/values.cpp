@@ -30,7 +30,7 @@ void check_keys(const toml::table& t, std::vector<std::string> known, const std:
 std::string found(const toml::node& n) {
   if (n.is_string()) return "a string";
   if (n.is_integer()) return "an integer";
-  if (n.is_floating_point()) return fmt::format("{}", *n.value<double>());
+  if (n.is_floating_point()) return fmt::format("{}", n.as_floating_point()->get());
   if (n.is_boolean()) return "a boolean";
   if (n.is_array()) return "an array";
   if (n.is_table()) return "a table";
@@ -79,9 +79,9 @@ double num(const toml::table& t, const char* key, double fallback, double lo, do
   const toml::node* n = t.get(key);
   if (!n) return fallback;
   if (!n->is_number()) throw Error(where(file, n->source()), fmt::format("{}: '{}' must be a number, found {}", what, key, found(*n)));
-  const double v = *n->value<double>();
+  const double v = number_of(*n);
   if (!(v >= lo && v <= hi)) {  // NaN fails both
-    throw Error(where(file, n->source()), fmt::format("{}: '{}' = {} is out of range; valid: {} to {}", what, key, v, lo, hi));
+    throw Error(where(file, n->source()), fmt::format("{}: '{}' = {} is out of range; valid: {} to {}", what, key, number_text(*n), lo, hi));
   }
   return v;
 }

@@ -9,7 +9,7 @@ loader happens to do:
     processor, a channel's from or to) or any section header (its keys then fall into
     the table before, where they are duplicates or unknown);
   - a string, number, boolean, array or table where the file's key wants another type;
-  - nan, inf, -inf, 1e300 or -1e300 for any number (every number has a finite range), or
+  - nan, inf, -inf, 1e300, -1e300 or 2^63-1 for any number (every number has a finite range), or
     a fraction where an integer is meant (camera, joint);
   - cutting the file anywhere before the end of the last channel's 'to' (that channel,
     or a port of it, is then missing or a string is left open).
@@ -79,7 +79,9 @@ def mutations(lines):
             yield swap(f'"{value}"', "string")
         # Numbers: non-finite, huge, and fractions where an integer is meant.
         for k, m in enumerate(NUMBER.finditer("" if value.startswith('"') else value)):
-            for tag, new in (("nan", "nan"), ("inf", "inf"), ("-inf", "-inf"), ("huge", "1e300"), ("-huge", "-1e300")):
+            # (bigint: an integer past 2^53, which toml++ will not give as a double)
+            for tag, new in (("nan", "nan"), ("inf", "inf"), ("-inf", "-inf"), ("huge", "1e300"), ("-huge", "-1e300"),
+                             ("bigint", "9223372036854775807")):
                 yield swap(value[:m.start()] + new + value[m.end():], f"n{k}-{tag}")
             if re.search(r"\b(camera|joint) = $", value[:m.start()]):
                 yield swap(value[:m.start()] + m.group(0) + ".5" + value[m.end():], f"n{k}-fraction")
