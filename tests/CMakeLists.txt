@@ -99,6 +99,7 @@ set(patchpanel_cases
   "figure_png:a --figure that is not .png is refused in one line"
   "trials_picture:trials --picture writes the domain of attraction as a PNG of two 420-pixel panels, and refuses a name not ending in .png"
   "outputs_first:an output that cannot be opened is refused before the run, exit status 2"
+  "keep_inputs:a refused command loses no file, and an output that is an input or another output is refused"
   "full_disk:a failed write at the end is exit status 1 in one line, the other outputs written, and a standard error that cannot be written loses no run"
   "one_line:a message is one line whatever the names hold, and /dev/zero is read only up to 64 MiB"
   "sigint_while_loading:SIGINT or SIGTERM while the topology loads ends run, trials or topo in one line, exit status 130, and trials between trials"

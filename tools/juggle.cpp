@@ -61,10 +61,8 @@ void catch_signals() {
 
 bool interrupted() { return g_interrupted != 0; }
 
-void check_writable(const std::string& path, const std::string& option) {
-  Output test(path, option);
-  if (const std::string e = test.close(); !e.empty()) throw UsageError(e);
-}
+// Whether `path` can be opened for writing (a file made for the test is removed again).
+void check_writable(const std::string& path, const std::string& option) { Output test(path, option); }
 
 int run(const RunOptions& o) {
   catch_signals();
@@ -103,6 +101,13 @@ int run(const RunOptions& o) {
   Output log(o.log_path, "--log");
   Output record_file(o.record_path, "--record");
   if (!o.trace_path.empty()) check_writable(o.trace_path, "--trace");
+  // No output may be an input, or another output.
+  refuse_same_outputs({&summary_file, &figure_file, &log, &record_file});
+  for (const Output* out : {&summary_file, &figure_file, &log, &record_file}) {
+    out->refuse_same(o.topology, "the topology file");
+    out->refuse_same(o.calibration_path, "--calibration's file");
+    out->refuse_same(o.trace_path, "also --trace's file");
+  }
 
   auto run = std::make_unique<nodes::JugglerRun>();
   run->scenario = nodes::scenario_from(topo, o.seed);
@@ -342,6 +347,10 @@ int merge(const MergeOptions& o) {
   Output summary_file(o.summary_path, "--summary-json");
   Output figure_file(o.figure_path, "--figure");
   Output log(o.log_path, "--log");
+  refuse_same_outputs({&summary_file, &figure_file, &log});
+  for (const Output* out : {&summary_file, &figure_file, &log}) {
+    for (const std::string& r : o.records) out->refuse_same(r, "a record given to merge");
+  }
   return write_outputs(merged, summary_file, figure_file, log);
 }
 
@@ -427,6 +436,7 @@ int trials(const TrialOptions& o) {
   int steady = 0;
   long redrawn = 0;
   Output picture(o.picture_path, "--picture");  // opened before the trials: a bad path costs none
+  picture.refuse_same(o.topology, "the topology file");
   std::vector<TrialStart> starts;
   sim::Vec3 apex = sim::Vec3::Zero();  // the target, for the picture (every trial's is the file's)
   const auto start = std::chrono::steady_clock::now();
@@ -511,6 +521,7 @@ int topo(const std::string& path, const std::string& dot_path) {
     return 130;
   }
   Output dot(dot_path, "--dot");
+  dot.refuse_same(path, "the topology file");
   fmt::print("{}", topology::summary(t));
   if (dot.open()) {
     dot.write(topology::dot(t, registry));

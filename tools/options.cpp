@@ -66,6 +66,10 @@ CLI::Validator ending_in(const std::string& ext, const std::string& format) {
       "FILE" + ext);
 }
 
+CLI::Validator a_path() {
+  return CLI::Validator([](std::string& s) -> std::string { return s.empty() ? "an empty path" : ""; }, "PATH");
+}
+
 CLI::Validator impulse() {
   return CLI::Validator(
       [](std::string& s) -> std::string {

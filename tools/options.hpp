@@ -18,6 +18,8 @@ CLI::Validator number_in(double lo, double hi);
 CLI::Validator integer_in(std::uint64_t lo, std::uint64_t hi);
 /// A file name that ends in `ext` (".png"): the only format written.
 CLI::Validator ending_in(const std::string& ext, const std::string& format);
+/// A path that is not empty (an output given as '' would be silently not written).
+CLI::Validator a_path();
 
 /// Bounds of an --impulse: its time, s, and each velocity change, m/s.
 inline constexpr double kImpulseLatest_s = 1e7, kImpulseLargest_m_s = 100;

@@ -32,7 +32,7 @@ int main(int argc, char** argv) {
   std::string trace;
   ct->add_option("--loops", loops, "values sent round the ring")->capture_default_str()->check(tools::integer_in(1, std::uint64_t{1} << 40));
   ct->add_flag("--par-delta", par_delta, "delta outputs its two copies in a PAR (default: SEQ)");
-  ct->add_option("--trace", trace, "write a Chrome trace-event JSON file (opens in Perfetto)");
+  ct->add_option("--trace", trace, "write a Chrome trace-event JSON file (opens in Perfetto)")->check(tools::a_path());
 
   tools::RunOptions ro;
   auto* run = app.add_subcommand("run", "run a topology (the juggler) and report what it did");
@@ -58,18 +58,19 @@ int main(int argc, char** argv) {
   run->add_option("--seed", ro.seed, "seed of every random stream (noise, paddle, jitter)")
       ->check(tools::integer_in(0, UINT64_MAX))
       ->capture_default_str();
-  run->add_option("--trace", ro.trace_path, "write a Chrome trace-event JSON file (large: use short runs)");
-  run->add_option("--log", ro.log_path, "write a CSV log: time, ball, estimate, q, q_d, torques, impacts (1 kHz)");
-  run->add_option("--summary-json", ro.summary_path, "write the run's statistics as JSON");
+  run->add_option("--trace", ro.trace_path, "write a Chrome trace-event JSON file (large: use short runs)")->check(tools::a_path());
+  run->add_option("--log", ro.log_path, "write a CSV log: time, ball, estimate, q, q_d, torques, impacts (1 kHz)")->check(tools::a_path());
+  run->add_option("--summary-json", ro.summary_path, "write the run's statistics as JSON")->check(tools::a_path());
   run->add_option("--figure", ro.figure_path, "write the paper's Figure 2 (trajectory projections) as PNG")
       ->check(tools::ending_in(".png", "PNG"));
-  run->add_option("--record", ro.record_path, "write this host's record of the run as JSON (for 'patchpanel merge')");
+  run->add_option("--record", ro.record_path, "write this host's record of the run as JSON (for 'patchpanel merge')")->check(tools::a_path());
   run->add_flag("--no-predictor", ro.predictor_off, "switch the predictor off (the observer's estimate is used as if current)");
   run->add_option("--calibration", ro.calibration_path,
                   "the cameras, arm and gravity as `patchpanel calibrate` found them (default: calibrate first, if the "
                   "world differs from its drawings)")
       ->check(CLI::ExistingFile);
-  run->add_flag("--uncalibrated", ro.uncalibrated, "juggle with the cameras, arm and gravity as drawn, not calibrated");
+  run->add_flag("--uncalibrated", ro.uncalibrated, "juggle with the cameras, arm and gravity as drawn, not calibrated")
+      ->excludes(run->get_option("--calibration"));
   std::vector<std::string> impulses;
   run->add_option("--impulse", impulses, "push the ball at a time: T,DVX,DVY,DVZ (s, m/s); repeatable")->check(tools::impulse());
   bool quiet = false;
@@ -92,8 +93,8 @@ int main(int argc, char** argv) {
   tools::MergeOptions mo;
   auto* merge = app.add_subcommand("merge", "make a run's summary, log and figure from its host records (run --record)");
   merge->add_option("records", mo.records, "host record files, one per host")->required()->check(CLI::ExistingFile);
-  merge->add_option("--summary-json", mo.summary_path, "write the run's statistics as JSON");
-  merge->add_option("--log", mo.log_path, "write the CSV log (the records' runs were given --log)");
+  merge->add_option("--summary-json", mo.summary_path, "write the run's statistics as JSON")->check(tools::a_path());
+  merge->add_option("--log", mo.log_path, "write the CSV log (the records' runs were given --log)")->check(tools::a_path());
   merge->add_option("--figure", mo.figure_path, "write the paper's Figure 2 as PNG")->check(tools::ending_in(".png", "PNG"));
 
   // `node`: one host's share of a distributed run; `launch`: every host, here.
@@ -118,14 +119,15 @@ int main(int argc, char** argv) {
   node->add_option("--threads", no.threads, "threads to run this host's processors on; 0: one per processor")
       ->check(tools::integer_in(0, 256))
       ->capture_default_str();
-  node->add_option("--record", no.record_path, "write this host's record, for `patchpanel merge`");
-  node->add_option("--summary-json", no.summary_path, "write this host's summary as JSON (ground truth only where the plant runs)");
-  node->add_option("--log", no.log_path, "write the CSV log (the host of the plant and the logger only)");
+  node->add_option("--record", no.record_path, "write this host's record, for `patchpanel merge`")->check(tools::a_path());
+  node->add_option("--summary-json", no.summary_path, "write this host's summary as JSON (ground truth only where the plant runs)")->check(tools::a_path());
+  node->add_option("--log", no.log_path, "write the CSV log (the host of the plant and the logger only)")->check(tools::a_path());
   node->add_option("--figure", no.figure_path, "write Figure 2 as PNG (the plant's host only)")->check(tools::ending_in(".png", "PNG"));
   node->add_flag("--no-predictor", no.predictor_off, "switch the predictor off (give it on every host)");
   node->add_option("--calibration", no.calibration_path, "the cameras, arm and gravity as calibrated, as for `run` (give it on every host)")
       ->check(CLI::ExistingFile);
-  node->add_flag("--uncalibrated", no.uncalibrated, "juggle with the cameras, arm and gravity as drawn (give it on every host)");
+  node->add_flag("--uncalibrated", no.uncalibrated, "juggle with the cameras, arm and gravity as drawn (give it on every host)")
+      ->excludes(node->get_option("--calibration"));
   node->add_option("--security", no.security_dir, "DDS Security: the credentials' directory (patchpanel certs), over the file's [security]");
   node->add_flag("--record-log", no.keep_log, "keep the log's streams in the record (for `merge --log`)");
   bool node_quiet = false;
@@ -145,8 +147,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   launch->add_option("--set", lo.settings, "change a value of the file before it is checked, as for `run`; every node gets it");
   launch->add_option("--address", lo.addresses, "a host's address, overriding the file's: HOST=ADDRESS; repeatable");
-  launch->add_option("--summary-json", lo.summary_path, "write the run's statistics, merged from every host, as JSON");
-  launch->add_option("--log", lo.log_path, "write the CSV log, merged from the hosts' records");
+  launch->add_option("--summary-json", lo.summary_path, "write the run's statistics, merged from every host, as JSON")->check(tools::a_path());
+  launch->add_option("--log", lo.log_path, "write the CSV log, merged from the hosts' records")->check(tools::a_path());
   launch->add_option("--figure", lo.figure_path, "write Figure 2 as PNG")->check(tools::ending_in(".png", "PNG"));
   launch->add_flag("--no-predictor", launch_no_predictor, "switch the predictor off");
   launch->add_flag("--quiet", launch_quiet, "no progress line");
@@ -166,9 +168,9 @@ int main(int argc, char** argv) {
   int certs_days = 365;
   auto* certs = app.add_subcommand("certs", "make a distributed network's DDS Security credentials from its topology");
   certs->add_option("topology", certs_topology, "topology file with [[host]] tables")->required()->check(CLI::ExistingFile);
-  certs->add_option("--out", certs_out, "the directory to write (its CAs are kept if there)")->required();
+  certs->add_option("--out", certs_out, "the directory to write (its CAs are kept if there)")->required()->check(tools::a_path());
   certs->add_option("--days", certs_days, "days the hosts' certificates and permissions are valid (the CAs: ten times)")
-      ->check(CLI::Range(1, 36500))
+      ->check(tools::integer_in(1, 36500))
       ->capture_default_str();
   certs->add_option("--key", certs_key, "key type: ec (P-256) or rsa (2048 bits)")->check(CLI::IsMember({"ec", "rsa"}))->capture_default_str();
 
@@ -196,7 +198,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   sweep->add_option("--shard", so.shard, "K/N: only every N-th run from the K-th (1 ≤ K ≤ N), to spread one sweep over "
                                          "machines; join the parts with `sweep merge`");
-  sweep->add_option("--out", so.out, "directory of the results (required): sweep.json, runs.csv, runs/, points.csv, plots/, report.md");
+  sweep->add_option("--out", so.out, "directory of the results (required): sweep.json, runs.csv, runs/, points.csv, plots/, report.md")->check(tools::a_path());
   sweep->add_flag("--resume", so.resume, "go on with the sweep in --out: skip the runs already in its runs.csv");
   sweep->add_flag("--critical", so.critical,
                   "bisect the FROM:TO:STEP axis (or --zip group) for the first value along it at which under half the runs "
@@ -206,7 +208,7 @@ int main(int argc, char** argv) {
   std::string merge_out;
   auto* sweep_merge = sweep->add_subcommand("merge", "join the --out directories of a sweep's shards into one sweep's results");
   sweep_merge->add_option("dirs", merge_dirs, "the shards' --out directories")->required()->check(CLI::ExistingDirectory);
-  sweep_merge->add_option("--out", merge_out, "directory of the joined results")->required();
+  sweep_merge->add_option("--out", merge_out, "directory of the joined results")->required()->check(tools::a_path());
 
   tools::CalibrateOptions co;
   auto* cal = app.add_subcommand("calibrate", "calibrate the cameras and the arm as Appendix A does, from a marker on the "
@@ -222,12 +224,12 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"image", "workspace"}))
       ->capture_default_str();
   cal->add_option("--out", co.out_path, "the calibration file to write (TOML)")->required();
-  cal->add_option("--trace", co.trace_path, "write the cost after each iteration, for both costs from the same guesses (CSV)");
+  cal->add_option("--trace", co.trace_path, "write the cost after each iteration, for both costs from the same guesses (CSV)")->check(tools::a_path());
 
   std::string topo_path, dot_path;
   auto* topo = app.add_subcommand("topo", "validate a topology file and print its summary");
   topo->add_option("topology", topo_path, "topology file")->required()->check(CLI::ExistingFile);
-  topo->add_option("--dot", dot_path, "also write Graphviz DOT of processors, links and processes");
+  topo->add_option("--dot", dot_path, "also write Graphviz DOT of processors, links and processes")->check(tools::a_path());
 
   try {
     app.parse(argc, argv);

@@ -65,6 +65,12 @@ def case_integers():
            "patchpanel: --threads: '-1' is not a whole number from 0 to 256; see 'patchpanel --help'")
     expect(["commstime", "--loops", "1e3"], 2,
            "patchpanel: --loops: '1e3' is not a whole number from 1 to 1099511627776; see 'patchpanel --help'")
+    hosts = os.path.join(SOURCE, "topology", "yale_juggler_hosts.toml")
+    for v in ("0x10", "+5", " 5", "1.5"):
+        expect(["certs", hosts, "--out", os.path.join(os.getcwd(), "certs"), "--days", v], 2,
+               f"patchpanel: --days: '{v}' is not a whole number from 1 to 36500; see 'patchpanel --help'")
+    if os.path.exists(os.path.join(os.getcwd(), "certs")):
+        failures.append("certs with a bad --days wrote its directory")
 
 
 def case_impulse():
@@ -141,6 +147,53 @@ def case_outputs_first():
            f"patchpanel: --trace: cannot open '{os.path.join(missing, 'c.json')}': No such file or directory")
     expect(["run", yale(), "--threads", "2"], 2,
            "patchpanel: --threads and --spin-us apply to --clock realtime; virtual time runs on one thread")
+
+
+def case_keep_inputs():
+    """A refused command loses no file: an output that was there keeps its bytes, one it
+    made is gone; an output that is an input (the topology, the calibration, a record)
+    or another output is refused, before anything is written; so is an empty path (it
+    was silently not written) and --calibration with --uncalibrated."""
+    work = os.getcwd()
+    keep = os.path.join(work, "keep.json")
+    with open(keep, "w") as f:
+        f.write("precious\n")
+    missing = os.path.join(work, "no", "such", "dir", "l.csv")
+    made = os.path.join(work, "made.json")
+    expect(["run", yale(), "--quiet", "--summary-json", keep, "--figure", made.replace(".json", ".png"), "--log", missing], 2,
+           f"patchpanel: --log: cannot open '{missing}': No such file or directory")
+    with open(keep) as f:
+        if f.read() != "precious\n":
+            failures.append("an output that was there lost its bytes to a refused run")
+    if os.path.exists(made.replace(".json", ".png")):
+        failures.append("a refused run left an output it made")
+    topo = os.path.join(work, "copy.toml")
+    with open(yale()) as f, open(topo, "w") as g:
+        text = f.read()
+        g.write(text)
+    expect(["run", topo, "--quiet", "--duration", "0.1", "--summary-json", topo], 2,
+           f"patchpanel: --summary-json: '{topo}' is the topology file; it would be overwritten")
+    with open(topo) as f:
+        if f.read() != text:
+            failures.append("the topology file was overwritten")
+    same = os.path.join(work, "same.out")
+    expect(["run", yale(), "--quiet", "--duration", "0.1", "--summary-json", same, "--log", same], 2,
+           f"patchpanel: --log: '{same}' is also --summary-json's file; it would be overwritten")
+    expect(["topo", topo, "--dot", topo], 2, f"patchpanel: --dot: '{topo}' is the topology file; it would be overwritten")
+    for option in ("--summary-json", "--log", "--record", "--trace"):
+        expect(["run", yale(), "--quiet", "--duration", "0.1", option, ""], 2,
+               f"patchpanel: {option}: an empty path; see 'patchpanel --help'")
+    expect(["run", yale(), "--calibration", topo, "--uncalibrated"], 2,
+           "patchpanel: --calibration excludes --uncalibrated; see 'patchpanel --help'")
+    # The good run after them writes its outputs whole (a longer file before: no stale tail).
+    with open(keep, "w") as f:
+        f.write("x" * 100000)
+    st, _, se = pp("run", yale(), "--quiet", "--duration", "0.2", "--summary-json", keep)
+    try:
+        with open(keep) as f:
+            json.load(f)
+    except ValueError as e:
+        failures.append(f"a summary written over a longer file is not JSON ({e}); run: exit {st}, {se!r}")
 
 
 def case_full_disk():
