@@ -37,16 +37,9 @@ std::vector<toml::table*> entries(toml::table& root, const char* key) {
   return out;
 }
 
-// The names the entries of `key` go by, for "known: ...".
-std::string listed(std::vector<std::string> names) {
-  if (names.empty()) return "none";
-  constexpr std::size_t kMostListed = 40;
-  const std::size_t more = names.size() > kMostListed ? names.size() - kMostListed : 0;
-  names.resize(names.size() - more);
-  std::string s = join(names);
-  if (more) s += fmt::format(" and {} more", more);
-  return s;
-}
+// The names the entries of `key` go by, for "known: ..." (join() lists the first 20 and
+// counts the rest).
+std::string listed(const std::vector<std::string>& names) { return names.empty() ? "none" : join(names); }
 
 std::string link_label(const toml::table& l) { return raw(l, "a") + "-" + raw(l, "b"); }
 

@@ -106,3 +106,19 @@ TEST_CASE_FIXTURE(Set, "a path that names nothing is one line listing what exist
         "--set 'link[a:0-b:0].latency_us.x=5': link a:0-b:0: 'latency_us' must be a number, found a table");
   CHECK_THROWS_WITH(topology::setting("no-equals"), ("--set 'no-equals': expected PATH=VALUE; " + paths).c_str());
 }
+
+TEST_CASE_FIXTURE(Set, "in a network of many processors a path that names nothing lists the first 20 and counts the rest once") {
+  std::string net = kHead;
+  for (int i = 0; i < 30; ++i) net += "[[processor]]\nid = \"p" + std::to_string(i) + "\"\n";
+  net += kProcesses + kChannel + "[scenario]\n";
+  std::string what = "no error";
+  try {
+    topology::parse(net, "net.toml", r, {topology::setting("processor[zz].mips=1")});
+  } catch (const topology::Error& e) {
+    what = e.what();
+  }
+  // a, b, c, then p0 ... p16: 20 listed; p17 ... p29: 13 more.
+  std::string listed = "a, b, c";
+  for (int i = 0; i < 17; ++i) listed += ", p" + std::to_string(i);
+  CHECK(what == "--set 'processor[zz].mips=1': no processor 'zz'; processors: " + listed + ", and 13 more");
+}
