@@ -501,7 +501,7 @@ int trials(const TrialOptions& o) {
   fmt::print("{} of {} trials ({:.0f} %) steady within 20 hits ({:.1f} s wall); {} draws redrawn: they came down off the "
              "paddle's reach\n", steady, o.trials, 100.0 * steady / std::max(1, o.trials), wall, redrawn);
   if (picture.open()) {
-    write_png(picture.file(), picture.path(), trials_picture(starts, apex, box_xy, z_min, z_max));
+    write_png(picture, trials_picture(starts, apex, box_xy, z_min, z_max));
     if (const std::string e = picture.close(); !e.empty()) {
       say("patchpanel: {}\n", e);
       return 1;

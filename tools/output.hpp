@@ -34,6 +34,10 @@ class Output {
   const std::string& path() const { return path_; }
   const std::string& option() const { return option_; }
   void write(std::string_view s);
+  /// Records a failed write made through file() (errno's, or EIO): close() says it.
+  void failed(int error) {
+    if (!errno_) errno_ = error ? error : EIO;
+  }
   /// Closes the file: what went wrong with it, in one line, or nothing.
   std::string close();
   /// Throws UsageError if this output is the same file as `path` (an input or another
@@ -62,7 +66,7 @@ void say(fmt::format_string<A...> f, A&&... args) {
   (void)std::fwrite(s.data(), 1, s.size(), stderr);
 }
 
-/// Writes an 8-bit BGR image to `file` as PNG; throws std::runtime_error naming `path`.
-void write_png(std::FILE* file, const std::string& path, const cv::Mat& bgr);
+/// Writes an 8-bit BGR image to `out` as PNG; a failure is the output's, said by its close().
+void write_png(Output& out, const cv::Mat& bgr);
 
 }  // namespace tools

@@ -344,7 +344,7 @@ void Merge::write_log(Output& out) const {
 void Merge::write_figure(Output& out) const {
   if (!out.open()) return;
   if (!plant_) throw UsageError("--figure: no record here holds the plant, whose trajectory the figure draws");
-  write_png(out.file(), out.path(), figure2(*plant_, vec(hosts_.front().target_apex_m)));
+  write_png(out, figure2(*plant_, vec(hosts_.front().target_apex_m)));
 }
 
 std::string Merge::report() const {

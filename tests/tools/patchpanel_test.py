@@ -228,6 +228,14 @@ def case_full_disk():
         failures.append(f"stdout: {out!r}")
     expect(["commstime", "--loops", "1000", "--trace", "/dev/full"], 1,
            "patchpanel: trace: cannot write '/dev/full': No space left on device")
+    # A PNG on a full disk: one line, naming the option given and why (libpng says only
+    # "Write Error"; it was said twice, and trials named --figure for its --picture).
+    if not os.path.lexists("full.png"):
+        os.symlink("/dev/full", "full.png")
+    expect(["run", yale(), "--quiet", "--duration", "0.5", "--figure", "full.png"], 1,
+           "patchpanel: --figure: cannot write 'full.png': No space left on device")
+    status, out, err = expect(["trials", yale(), "--trials", "1", "--duration", "1", "--picture", "full.png"], 1,
+                              "patchpanel: --picture: cannot write 'full.png': No space left on device")
     # A standard error that cannot be written (`2>>log` on a full disk) loses what was to
     # be said, not the run: the first progress line used to throw, the run ended without
     # its summary, and reporting that threw again (abort, exit 134). On one thread and on
