@@ -323,8 +323,8 @@ int run(const RunOptions& o) {
       }(),
       !dist);
   std::vector<std::pair<std::string, std::string>> extra;
-  extra.emplace_back(k.close_trace(), "trace:   " + o.trace_path);
-  extra.emplace_back(record_file.close(), "record:  " + o.record_path);
+  extra.emplace_back(k.close_trace(), "trace:   " + topology::shown(o.trace_path));
+  extra.emplace_back(record_file.close(), "record:  " + topology::shown(o.record_path));
   if (o.trace_path.empty()) extra.erase(extra.begin());
   if (o.record_path.empty()) extra.pop_back();
   const int written = write_outputs(merged, summary_file, figure_file, log, extra);
@@ -506,7 +506,7 @@ int trials(const TrialOptions& o) {
       say("patchpanel: {}\n", e);
       return 1;
     }
-    fmt::print("picture: {}\n", o.picture_path);
+    fmt::print("picture: {}\n", topology::shown(o.picture_path));
   }
   return 0;
 }

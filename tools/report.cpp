@@ -349,8 +349,8 @@ void Merge::write_figure(Output& out) const {
 
 std::string Merge::report() const {
   if (!plant_) {
-    return fmt::format("{}: host '{}': {:.0f} s in {:.1f} s (the plant runs on another host)", hosts_.front().name,
-                       hosts_.front().host_name, sim_seconds(), wall_seconds());
+    return fmt::format("{}: host '{}': {:.0f} s in {:.1f} s (the plant runs on another host)", topology::shown(hosts_.front().name),
+                       topology::shown(hosts_.front().host_name), sim_seconds(), wall_seconds());
   }
   const nodes::PlantRecord& r = *plant_;
   const ApexStats s = apex_stats(r, hosts_.front().target_apex_m);
@@ -363,7 +363,7 @@ std::string Merge::report() const {
                                : std::string("no apex error: no run reached 20 impacts");
   return fmt::format("{}: {:.0f} s simulated in {:.1f} s ({:.0f}x real time){}: {} impacts, {} hits, {} drops, longest run {} "
                      "hit{}; {}",
-                     hosts_.front().name, t_end, wall_s, t_end / wall_s, interrupted ? ", interrupted" : "", r.impacts, r.hits,
+                     topology::shown(hosts_.front().name), t_end, wall_s, t_end / wall_s, interrupted ? ", interrupted" : "", r.impacts, r.hits,
                      r.drops, r.longest_run_hits, r.longest_run_hits == 1 ? "" : "s", apex);
 }
 
@@ -394,9 +394,9 @@ int write_outputs(const Merge& m, Output& summary, Output& figure, Output& log,
     if (check(error)) lines.push_back(line);
   }
   fmt::print("{}\n", m.report());
-  if (summary_asked && summary_ok) fmt::print("summary: {}\n", summary.path());
-  if (figure_asked && figure_ok) fmt::print("figure:  {}\n", figure.path());
-  if (log_asked && log_ok) fmt::print("log:     {}\n", log.path());
+  if (summary_asked && summary_ok) fmt::print("summary: {}\n", topology::shown(summary.path()));
+  if (figure_asked && figure_ok) fmt::print("figure:  {}\n", topology::shown(figure.path()));
+  if (log_asked && log_ok) fmt::print("log:     {}\n", topology::shown(log.path()));
   for (const auto& l : lines) fmt::print("{}\n", l);
   if (!failed.empty()) {
     std::string line;

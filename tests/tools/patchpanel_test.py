@@ -278,6 +278,18 @@ def case_one_line():
     long_path = "/no/such/" + "d" * 300 + ".toml"
     message = "topology: File does not exist: " + long_path
     expect(["topo", long_path], 2, "patchpanel: " + message[:200] + "…; see 'patchpanel --help'")
+    # What a run prints on stdout is one line a result too: the network's name and the
+    # output paths as shown, not sent raw to the terminal (a newline, a clear-screen).
+    with open(yale()) as f:
+        text = f.read()
+    odd = "odd.toml"
+    with open(odd, "w") as f:
+        f.write(text.replace('name = "Yale Spatial Juggler (Figure 4)"', 'name = "Yale\\nFAKE: 0 drops\\u001b[2J"', 1))
+    status, out, err = pp("run", odd, "--quiet", "--duration", "0.2", "--summary-json", "s\x1b[31m.json")
+    lines = out.splitlines()
+    if status != 0 or len(lines) != 2 or "\x1b" in out or not lines[0].startswith("Yale\\nFAKE: 0 drops\\x1b[2J: ") \
+            or lines[1] != "summary: s\\x1b[31m.json":
+        failures.append(f"run of a network with an odd name: exit {status}, stdout {out!r}")
 
 
 def case_sigint_while_loading():
