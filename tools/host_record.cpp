@@ -41,6 +41,12 @@ class Reader {
     if (!v.is_number()) fail(sub(where, key), "expected a number");
     return v.get<double>();
   }
+  // A number in [lo, hi] (a time, a period): a record of a run holds no other.
+  double number_in(const json& j, const std::string& where, const char* key, double lo, double hi) const {
+    const double v = number(j, where, key);
+    if (!(v >= lo && v <= hi)) fail(sub(where, key), fmt::format("expected a number from {} to {}, found {}", lo, hi, v));
+    return v;
+  }
   std::uint64_t count(const json& j, const std::string& where, const char* key) const {
     const json& v = at(j, where, key);
     if (!v.is_number_unsigned()) fail(sub(where, key), "expected a whole number >= 0");
@@ -139,7 +145,7 @@ void read_plant(const Reader& r, const json& j, const std::string& w, nodes::Pla
   r.tuples(r.array(j, w, "trajectory"), w + ".trajectory", 4,
            [&](const std::vector<double>& x, const json&) { p.trajectory.emplace_back(x[0], sim::Vec3(x[1], x[2], x[3])); });
   p.log = r.flag(j, w, "log");
-  p.log_period_s = r.number(j, w, "log_period_s");
+  p.log_period_s = r.number_in(j, w, "log_period_s", 1e-9, 1e9);
   r.tuples(r.array(j, w, "rows"), w + ".rows", 11, [&](const std::vector<double>& x, const json& e) {
     if (!e[10].is_number_unsigned()) r.fail(w + ".rows", "an impact count is not a whole number");
     p.rows.push_back({time_ns(r, e, 0, w + ".rows"), vec3(x, 1), vec3(x, 4), vec3(x, 7), e[10].get<std::uint64_t>()});
@@ -260,12 +266,12 @@ HostRecord read_host_record(const std::string& path) {
   r.tuples(json::array({target}), "run.target_apex_m", 3,
            [&](const std::vector<double>& x, const json&) { h.target_apex_m = {x[0], x[1], x[2]}; });
   const json& host = r.object(j, "", "host");
-  h.sim_seconds = r.number(host, "host", "sim_seconds");
+  h.sim_seconds = r.number_in(host, "host", "sim_seconds", 0, 1e12);
   h.interrupted = r.flag(host, "host", "interrupted");
-  h.wall_seconds = r.number(host, "host", "wall_seconds");
-  h.cpu_seconds = r.number(host, "host", "cpu_seconds");
+  h.wall_seconds = r.number_in(host, "host", "wall_seconds", 0, 1e12);
+  h.cpu_seconds = r.number_in(host, "host", "cpu_seconds", 0, 1e12);
   h.threads = r.count(host, "host", "threads");
-  h.spin_us = r.number(host, "host", "spin_us");
+  h.spin_us = r.number_in(host, "host", "spin_us", 0, 1e12);
   if (host.contains("clock_overruns")) {
     h.clock_lateness = HostRecord::Clock{r.count(host, "host", "clock_overruns"), r.number(host, "host", "clock_worst_lateness_us")};
   }

@@ -437,6 +437,17 @@ def case_bad_merge():
     broken["processes"]["world"]["rows"] = [[1, 2, 3]]
     write("broken.json", broken)
     expect(["merge", "broken.json"], 2, "patchpanel: merge: 'broken.json': processes.world.rows[0]: expected 11 numbers")
+    # Times and periods in range: -5 s simulated gave "-918x real time".
+    broken = copy.deepcopy(whole)
+    broken["host"]["sim_seconds"] = -5
+    write("broken.json", broken)
+    expect(["merge", "broken.json"], 2,
+           "patchpanel: merge: 'broken.json': host.sim_seconds: expected a number from 0 to 1000000000000, found -5")
+    broken = copy.deepcopy(whole)
+    broken["processes"]["world"]["log_period_s"] = 0
+    write("broken.json", broken)
+    expect(["merge", "broken.json"], 2,
+           "patchpanel: merge: 'broken.json': processes.world.log_period_s: expected a number from 1e-09 to 1000000000, found 0")
     write("summary.json", {"impacts": 3})
     expect(["merge", "summary.json"], 2, "patchpanel: merge: 'summary.json': not a host record "
            "(no 'patchpanel_host_record'; `patchpanel run --record` writes one)")
