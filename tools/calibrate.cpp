@@ -68,16 +68,6 @@ void check_keys(const std::string& path, const toml::table& t, const std::vector
   }
 }
 
-// Refuses an --out that cannot be written before the work, without truncating a
-// calibration already there (a fit that fails leaves it as it was).
-void writable_keeping(const std::string& path, const char* option) {
-  const bool existed = std::filesystem::exists(path);
-  std::FILE* f = std::fopen(path.c_str(), "ab");
-  if (!f) throw UsageError(fmt::format("{}: cannot open '{}': {}", option, path, std::strerror(errno)));
-  std::fclose(f);
-  if (!existed) std::filesystem::remove(path);
-}
-
 }  // namespace
 
 sim::Calibration read_calibration(const std::string& path) {
@@ -158,8 +148,13 @@ int calibrate(const CalibrateOptions& o) {
   std::vector<topology::Setting> settings;
   for (const std::string& s : o.settings) settings.push_back(topology::setting(s));
   const topology::Topology topo = topology::load(o.topology, registry, settings);
-  if (!o.trace_path.empty()) check_writable(o.trace_path, "--trace");
-  writable_keeping(o.out_path, "--out");
+  // Opened now (a bad path costs no fit), emptied only when written: a fit that fails
+  // leaves a calibration already there as it was.
+  Output out_file(o.out_path, "--out");
+  Output trace_file(o.trace_path, "--trace");
+  refuse_same_outputs({&out_file, &trace_file});
+  out_file.refuse_same(o.topology, "the topology file");
+  trace_file.refuse_same(o.topology, "the topology file");
   nodes::Scenario sc = nodes::scenario_from(topo, o.seed);
   if (!nodes::needs_calibration(sc)) {
     say("note: this world is built to its drawings (every calibration error 0): the fit should find them\n");
@@ -181,14 +176,15 @@ int calibrate(const CalibrateOptions& o) {
     const nodes::CalibrationRun q = nodes::calibrate(other, o.poses, o.seed, cost == sim::Cost::image ? sim::Cost::workspace : sim::Cost::image);
     const std::vector<double>& image = cost == sim::Cost::image ? r.fit.cost : q.fit.cost;
     const std::vector<double>& work = cost == sim::Cost::image ? q.fit.cost : r.fit.cost;
-    std::ofstream t(o.trace_path);
-    t << "iteration,image_cost_px2,workspace_cost_mm2\n";
+    trace_file.write("iteration,image_cost_px2,workspace_cost_mm2\n");
     for (std::size_t i = 0; i < std::max(image.size(), work.size()); ++i) {
-      t << i << ',' << (i < image.size() ? fmt::format("{}", image[i]) : "") << ','
-        << (i < work.size() ? fmt::format("{}", work[i]) : "") << '\n';
+      trace_file.write(fmt::format("{},{},{}\n", i, i < image.size() ? fmt::format("{}", image[i]) : "",
+                                   i < work.size() ? fmt::format("{}", work[i]) : ""));
     }
-    if (!t.flush()) throw UsageError(fmt::format("--trace {}: could not be written", o.trace_path));
   }
+  // A failed write is one line, exit status 1, and the other output still written.
+  const std::string trace_error = trace_file.close();
+  if (!trace_error.empty()) say("patchpanel: {}\n", trace_error);
   if (!r.fit.converged) {
     say("patchpanel: the calibration did not converge: {}\n", r.fit.why);
     return 1;
@@ -197,11 +193,13 @@ int calibrate(const CalibrateOptions& o) {
       "# patchpanel calibrate {} --seed {} --poses {} --cost {}\n# {} poses; image residual {:.3f} px rms; triangulation "
       "{:.2f} mm rms over the juggle's volume\n\n",
       o.topology, o.seed, o.poses, o.cost, r.poses_seen, r.fit.rms_px, r.after.triangulation_rms_mm);
-  std::ofstream out(o.out_path);
-  out << file_text(sc.believed, header);
-  if (!out.flush()) throw UsageError(fmt::format("--out {}: could not be written", o.out_path));
-  fmt::print("calibration: {}\n", o.out_path);
-  return 0;
+  out_file.write(file_text(sc.believed, header));
+  if (const std::string e = out_file.close(); !e.empty()) {
+    say("patchpanel: {}\n", e);
+    return 1;
+  }
+  fmt::print("calibration: {}\n", topology::shown(o.out_path));
+  return trace_error.empty() ? 0 : 1;
 }
 
 }  // namespace tools

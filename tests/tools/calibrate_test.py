@@ -109,6 +109,16 @@ def case_bad_input():
     if rc != 1 or not se.startswith(want) or se.count("\n") != 1 or os.path.exists(out):
         fail(f"non-convergence: exit {rc}, said {se!r}, file {'written' if os.path.exists(out) else 'not written'}; "
              f"expected exit 1 and {want!r}...")
+    # A calibration that cannot be written: one line, exit 1 (it was exit 2, without why),
+    # the trace still written; and the topology file is never an output.
+    trace = os.path.join(WORK, "trace.csv")
+    rc, so, se = run(["calibrate", juggler(), "--out", "/dev/full", "--trace", trace])
+    if rc != 1 or se != "patchpanel: --out: cannot write '/dev/full': No space left on device\n" or not os.path.getsize(trace):
+        fail(f"--out /dev/full: exit {rc}, said {se!r}; expected exit 1, one line why, and the trace written")
+    copy = write("copy.toml", open(juggler()).read())
+    rc, so, se = run(["calibrate", copy, "--out", copy])
+    if rc != 2 or se != f"patchpanel: --out: '{copy}' is the topology file; it would be overwritten\n":
+        fail(f"--out the topology file: exit {rc}, said {se!r}")
 
 
 def main():
