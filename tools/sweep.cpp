@@ -582,7 +582,8 @@ int sweep(const SweepOptions& o) {
              table.rows.size(), table.rows.size() - before, plan.points(), fmt_duration(timing.elapsed_s),
              runner.ran() / std::max(timing.elapsed_s, 1e-9), timing.jobs, timing.jobs == 1 ? "" : "s", 100 * overhead,
              runner.failed() ? fmt::format(", {} failed (their status in runs.csv)", runner.failed()) : "");
-  fmt::print("results: {}/runs.csv, {}/points.csv, {}/report.md\n", o.out, o.out, o.out);
+  const std::string shown_out = topology::shown(o.out);
+  fmt::print("results: {}/runs.csv, {}/points.csv, {}/report.md\n", shown_out, shown_out, shown_out);
   if (!problem.empty()) say("patchpanel: sweep: {}\n", problem);
   if (stopped) {
     say("patchpanel: sweep: interrupted; {} finished runs kept; go on with --resume\n", table.rows.size());
@@ -637,10 +638,7 @@ int sweep_merge(const std::vector<std::string>& dirs, const std::string& out, co
   again["fingerprint"] = fingerprint;
   if (again != spec) throw UsageError(fmt::format("sweep merge: the topology file {} changed since the sweep ran", topology::shown(o.topology)));
   std::filesystem::create_directories(out);
-  {
-    std::ofstream f(out + "/sweep.json");
-    f << spec.dump(2) << "\n";
-  }
+  sweep_plan::write_file(out + "/sweep.json", spec.dump(2) + "\n");
   std::vector<std::vector<std::string>> rows;
   for (const auto& [r, row] : all.rows) rows.push_back(row);
   sweep_plan::write_table(out + "/runs.csv", all.header, rows);

@@ -290,11 +290,15 @@ Table read_runs(const std::string& path) {
 
 void write_table(const std::string& path, const std::vector<std::string>& header,
                  const std::vector<std::vector<std::string>>& rows) {
+  std::string all = csv_line(header);
+  for (const auto& r : rows) all += csv_line(r);
+  write_file(path, all);
+}
+
+void write_file(const std::string& path, const std::string& all) {
   const std::string tmp = path + ".tmp";
   std::FILE* f = std::fopen(tmp.c_str(), "w");
   if (!f) throw std::runtime_error(fmt::format("cannot write '{}': {}", tmp, std::strerror(errno)));
-  std::string all = csv_line(header);
-  for (const auto& r : rows) all += csv_line(r);
   const bool ok = std::fwrite(all.data(), 1, all.size(), f) == all.size();
   const int err = errno;
   if (std::fclose(f) != 0 || !ok) {

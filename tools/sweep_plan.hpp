@@ -61,6 +61,9 @@ Table read_runs(const std::string& path);
 /// Writes a table whole (to a temporary file, then renamed over `path`).
 void write_table(const std::string& path, const std::vector<std::string>& header,
                  const std::vector<std::vector<std::string>>& rows);
+/// Writes `text` to `path` whole or not at all (a file beside it, renamed); throws
+/// std::runtime_error naming the path and why.
+void write_file(const std::string& path, const std::string& text);
 
 /// Reads sweep.json of a sweep directory; throws UsageError.
 nlohmann::ordered_json read_spec(const std::string& dir);

@@ -316,9 +316,7 @@ std::string report(const std::string& out, const Plan& plan, const Table& runs, 
                       timing->runs, timing->elapsed_s, timing->jobs, timing->jobs == 1 ? "" : "s",
                       static_cast<double>(timing->runs) / std::max(timing->elapsed_s, 1e-9), timing->runs_s);
   }
-  std::ofstream f(out + "/report.md");
-  f << md;
-  if (!f) return fmt::format("cannot write {}/report.md", out);
+  write_file(out + "/report.md", md);
   return problem;
 }
 

@@ -244,6 +244,13 @@ def case_bad_input():
     rc, so, se = run([PATCHPANEL, "sweep", juggler(), "--set", "scenario.pixel_noise=1"])
     if rc != 2 or se.strip() != "patchpanel: sweep: --out DIR is required: where the results go":
         fail(f"no --out: exit {rc}: {se.strip()}")
+    # A report that cannot be written (a directory in its place): one line with why, exit 1,
+    # and not listed among the results (it was, as if written).
+    blocked = os.path.join(WORK, "blocked")
+    os.makedirs(os.path.join(blocked, "report.md"))
+    rc, so, se = sweep(["--duration", "0.01"], blocked)
+    if rc != 1 or se != f"patchpanel: cannot write '{blocked}/report.md': Is a directory\n" or "report.md" in so:
+        fail(f"report.md a directory: exit {rc}, stdout {so!r}, stderr {se!r}")
 
 
 def case_critical():
