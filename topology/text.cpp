@@ -52,8 +52,10 @@ void append_shown(std::string& out, std::string_view s, std::size_t i, const Dec
     out += "\\r";
   } else if (d.cp < 0x20 || d.cp == 0x7f) {
     out += fmt::format("\\x{:02x}", static_cast<unsigned>(d.cp));
-  } else if ((d.cp >= 0x80 && d.cp <= 0x9f) || d.cp == 0x2028 || d.cp == 0x2029) {
-    // C1 controls (0x9b starts an escape on some terminals) and the Unicode line breaks.
+  } else if ((d.cp >= 0x80 && d.cp <= 0x9f) || d.cp == 0x2028 || d.cp == 0x2029 || (d.cp >= 0x202a && d.cp <= 0x202e) ||
+             (d.cp >= 0x2066 && d.cp <= 0x2069) || d.cp == 0x200e || d.cp == 0x200f || d.cp == 0x061c) {
+    // C1 controls (0x9b starts an escape on some terminals), the Unicode line breaks, and
+    // the bidirectional controls, which reorder the rest of the line as shown.
     out += fmt::format("\\u{:04x}", static_cast<unsigned>(d.cp));
   } else {
     out.append(s.substr(i, d.len));

@@ -12,6 +12,8 @@ TEST_CASE("shown escapes control characters, ANSI escapes and bytes that are not
   CHECK(topology::shown("caf\xe9") == "caf\\xe9");            // Latin-1, not UTF-8
   CHECK(topology::shown("\xc2\x9b" "2J") == "\\u009b2J");     // C1 CSI
   CHECK(topology::shown("line\xe2\x80\xa8sep") == "line\\u2028sep");
+  CHECK(topology::shown("evil\xe2\x80\xae.txt") == "evil\\u202e.txt");  // right-to-left override
+  CHECK(topology::shown("a\xe2\x81\xa6" "b\xe2\x81\xa9") == "a\\u2066b\\u2069");  // isolates
   CHECK(topology::shown("café, κ0") == "café, κ0");
 }
 
