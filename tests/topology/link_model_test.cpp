@@ -117,6 +117,13 @@ TEST_CASE("a link's mode, window and jitter shape are read and checked") {
         "net.toml:9:13: link a:0-b:0: give 'jitter_us' or 'jitter', not both; jitter_us = X is jitter = { dist = \"uniform\", max_us = X }");
   CHECK(f.error(link("jitter = { dist = \"lognormal\", median_us = 5, sigma = 9 }")) ==
         "net.toml:9:55: link a:0-b:0 jitter: 'sigma' = 9 is out of range; valid: 0 to 5");
+  // A parameter left out was silently 0 (no jitter at all, or none of its spread).
+  CHECK(f.error(link("jitter = { dist = \"lognormal\", median_us = 5 }")) ==
+        "net.toml:9:10: link a:0-b:0 jitter (lognormal): 'sigma' is missing; a lognormal jitter has median_us, sigma");
+  CHECK(f.error(link("jitter = { dist = \"normal\", mean_us = 5 }")) ==
+        "net.toml:9:10: link a:0-b:0 jitter (normal): 'sigma_us' is missing; a normal jitter has mean_us, sigma_us");
+  CHECK(f.error(link("jitter = { dist = \"uniform\" }")) ==
+        "net.toml:9:10: link a:0-b:0 jitter (uniform): 'max_us' is missing; a uniform jitter has max_us");
 }
 
 TEST_CASE("a declared processor kind sets compute()'s speed and the number of links") {

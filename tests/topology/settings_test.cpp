@@ -44,7 +44,7 @@ TEST_CASE_FIXTURE(Set, "a link's value is set by its label, either way round, an
   // The latest setting of a value wins; a string and a dotted table path work too.
   const topology::Topology u = load({"link[a:0-b:0].latency_us=1", "link[a:0-b:0].latency_us=2.5",
                                      "link[a:0-b:0].mode=pipelined", "link[a:0-b:0].jitter.dist=normal",
-                                     "link[a:0-b:0].jitter.sigma_us=3"});
+                                     "link[a:0-b:0].jitter.mean_us=1", "link[a:0-b:0].jitter.sigma_us=3"});
   CHECK(u.links[0].params.latency_ns == 2'500);
   CHECK(u.links[0].params.mode == csp::LinkMode::pipelined);
   CHECK(u.links[0].params.jitter.dist == csp::Jitter::Dist::normal);
