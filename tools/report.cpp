@@ -361,9 +361,11 @@ std::string Merge::report() const {
   const std::string apex = s.n ? fmt::format("apex error {:.1f} cm rms in height, {:.1f} cm horizontally (after the first 20 "
                                              "impacts of each run)", s.height_rms * 100, s.horizontal_rms * 100)
                                : std::string("no apex error: no run reached 20 impacts");
-  return fmt::format("{}: {:.0f} s simulated in {:.1f} s ({:.0f}x real time){}: {} impacts, {} hits, {} drops, longest run {} "
+  // Whole seconds, but a run shorter than 100 s to three figures (a 0.5 s run said "0 s").
+  const std::string simulated = t_end >= 100 ? fmt::format("{:.0f}", t_end) : fmt::format("{:.3g}", t_end);
+  return fmt::format("{}: {} s simulated in {:.1f} s ({:.0f}x real time){}: {} impacts, {} hits, {} drops, longest run {} "
                      "hit{}; {}",
-                     topology::shown(hosts_.front().name), t_end, wall_s, t_end / wall_s, interrupted ? ", interrupted" : "", r.impacts, r.hits,
+                     topology::shown(hosts_.front().name), simulated, wall_s, t_end / wall_s, interrupted ? ", interrupted" : "", r.impacts, r.hits,
                      r.drops, r.longest_run_hits, r.longest_run_hits == 1 ? "" : "s", apex);
 }
 
