@@ -152,9 +152,7 @@ int calibrate(const CalibrateOptions& o) {
   // leaves a calibration already there as it was.
   Output out_file(o.out_path, "--out");
   Output trace_file(o.trace_path, "--trace");
-  refuse_same_outputs({&out_file, &trace_file});
-  out_file.refuse_same(o.topology, "the topology file");
-  trace_file.refuse_same(o.topology, "the topology file");
+  refuse_overwrites({&out_file, &trace_file}, {{o.topology, "the topology file"}});
   nodes::Scenario sc = nodes::scenario_from(topo, o.seed);
   if (!nodes::needs_calibration(sc)) {
     say("note: this world is built to its drawings (every calibration error 0): the fit should find them\n");

@@ -272,8 +272,7 @@ int launch(const LaunchOptions& o) {
   Output summary(o.summary_path, "--summary-json");
   Output figure(o.figure_path, "--figure");
   Output log(o.log_path, "--log");
-  refuse_same_outputs({&summary, &figure, &log});
-  for (const Output* out : {&summary, &figure, &log}) out->refuse_same(o.topology, "the topology file");
+  refuse_overwrites({&summary, &figure, &log}, {{o.topology, "the topology file"}});
   char dir_template[] = "/tmp/patchpanel-launch-XXXXXX";
   const char* dir = mkdtemp(dir_template);
   if (!dir) throw std::runtime_error(fmt::format("launch: cannot make a directory in /tmp: {}", std::strerror(errno)));

@@ -102,12 +102,9 @@ int run(const RunOptions& o) {
   Output record_file(o.record_path, "--record");
   if (!o.trace_path.empty()) check_writable(o.trace_path, "--trace");
   // No output may be an input, or another output.
-  refuse_same_outputs({&summary_file, &figure_file, &log, &record_file});
-  for (const Output* out : {&summary_file, &figure_file, &log, &record_file}) {
-    out->refuse_same(o.topology, "the topology file");
-    out->refuse_same(o.calibration_path, "--calibration's file");
-    out->refuse_same(o.trace_path, "also --trace's file");
-  }
+  refuse_overwrites({&summary_file, &figure_file, &log, &record_file},
+                    {{o.topology, "the topology file"}, {o.calibration_path, "--calibration's file"},
+                     {o.trace_path, "also --trace's file"}});
 
   auto run = std::make_unique<nodes::JugglerRun>();
   run->scenario = nodes::scenario_from(topo, o.seed);
@@ -347,10 +344,9 @@ int merge(const MergeOptions& o) {
   Output summary_file(o.summary_path, "--summary-json");
   Output figure_file(o.figure_path, "--figure");
   Output log(o.log_path, "--log");
-  refuse_same_outputs({&summary_file, &figure_file, &log});
-  for (const Output* out : {&summary_file, &figure_file, &log}) {
-    for (const std::string& r : o.records) out->refuse_same(r, "a record given to merge");
-  }
+  std::vector<std::pair<std::string, std::string>> records;
+  for (const std::string& r : o.records) records.emplace_back(r, "a record given to merge");
+  refuse_overwrites({&summary_file, &figure_file, &log}, records);
   return write_outputs(merged, summary_file, figure_file, log);
 }
 
@@ -436,7 +432,7 @@ int trials(const TrialOptions& o) {
   int steady = 0;
   long redrawn = 0;
   Output picture(o.picture_path, "--picture");  // opened before the trials: a bad path costs none
-  picture.refuse_same(o.topology, "the topology file");
+  refuse_overwrites({&picture}, {{o.topology, "the topology file"}});
   std::vector<TrialStart> starts;
   sim::Vec3 apex = sim::Vec3::Zero();  // the target, for the picture (every trial's is the file's)
   const auto start = std::chrono::steady_clock::now();
@@ -521,7 +517,7 @@ int topo(const std::string& path, const std::string& dot_path) {
     return 130;
   }
   Output dot(dot_path, "--dot");
-  dot.refuse_same(path, "the topology file");
+  refuse_overwrites({&dot}, {{path, "the topology file"}});
   fmt::print("{}", topology::summary(t));
   if (dot.open()) {
     dot.write(topology::dot(t, registry));

@@ -70,11 +70,15 @@ void Output::refuse_same(const std::string& path, const std::string& what) const
   }
 }
 
-void refuse_same_outputs(std::initializer_list<const Output*> outputs) {
+void refuse_overwrites(std::initializer_list<const Output*> outputs,
+                       const std::vector<std::pair<std::string, std::string>>& inputs) {
   for (auto i = outputs.begin(); i != outputs.end(); ++i) {
     for (auto j = std::next(i); j != outputs.end(); ++j) {
       if ((*i)->open() && (*j)->open()) (*j)->refuse_same((*i)->path(), "also " + (*i)->option() + "'s file");
     }
+  }
+  for (const Output* out : outputs) {
+    for (const auto& [path, what] : inputs) out->refuse_same(path, what);
   }
 }
 

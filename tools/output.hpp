@@ -8,6 +8,7 @@
 #include <string>
 #include <string_view>
 #include <utility>
+#include <vector>
 
 namespace cv {
 class Mat;
@@ -53,8 +54,10 @@ class Output {
   bool begun_ = false;    // emptied, for writing
 };
 
-/// Throws UsageError if two of the outputs given (those asked for) are one file.
-void refuse_same_outputs(std::initializer_list<const Output*> outputs);
+/// Throws UsageError if two of the outputs given (those asked for) are one file, or one
+/// is an input: each of `inputs` is {path, what it is} ("the topology file").
+void refuse_overwrites(std::initializer_list<const Output*> outputs,
+                       const std::vector<std::pair<std::string, std::string>>& inputs);
 
 /// Writes to standard error, for the user's eyes: progress, warnings, the one line of a
 /// failure. A standard error that cannot be written (a full disk under `2>>log`, a

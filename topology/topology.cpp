@@ -59,8 +59,12 @@ void jitter(const toml::table& l, csp::LinkParams& p, const std::string& file, c
   if (!j) throw Error(where(file, n->source()), fmt::format("{}: 'jitter' must be a table, like {{ dist = \"normal\", mean_us = 50, sigma_us = 20 }}", what));
   const std::string dist = text(*j, "dist", file, what + " jitter");
   const std::string jw = what + " jitter";
-  // Every parameter of the shape is given: a missing one would silently be 0.
-  auto need = [&](std::initializer_list<const char*> keys) {
+  // The shape's parameters, no other key and every one given (a missing one would
+  // silently be 0).
+  auto params = [&](std::initializer_list<const char*> keys) {
+    std::vector<std::string> known{"dist"};
+    known.insert(known.end(), keys.begin(), keys.end());
+    check_keys(*j, known, file, fmt::format("{} jitter ({})", what, dist));
     for (const char* k : keys) {
       if (!j->get(k)) {
         throw Error(where(file, n->source()),
@@ -70,23 +74,19 @@ void jitter(const toml::table& l, csp::LinkParams& p, const std::string& file, c
   };
   auto us = [&](const char* key) { return num(*j, key, 0, 0, 1e9, file, jw) * 1e3; };
   if (dist == "uniform") {
-    check_keys(*j, {"dist", "max_us"}, file, what + " jitter (uniform)");
-    need({"max_us"});
+    params({"max_us"});
     p.jitter_ns = static_cast<csp::Time>(us("max_us"));
   } else if (dist == "normal") {
-    check_keys(*j, {"dist", "mean_us", "sigma_us"}, file, what + " jitter (normal)");
-    need({"mean_us", "sigma_us"});
+    params({"mean_us", "sigma_us"});
     p.jitter.dist = csp::Jitter::Dist::normal;
     p.jitter.mean_ns = us("mean_us");
     p.jitter.sigma_ns = us("sigma_us");
   } else if (dist == "exponential") {
-    check_keys(*j, {"dist", "mean_us"}, file, what + " jitter (exponential)");
-    need({"mean_us"});
+    params({"mean_us"});
     p.jitter.dist = csp::Jitter::Dist::exponential;
     p.jitter.mean_ns = us("mean_us");
   } else if (dist == "lognormal") {
-    check_keys(*j, {"dist", "median_us", "sigma"}, file, what + " jitter (lognormal)");
-    need({"median_us", "sigma"});
+    params({"median_us", "sigma"});
     p.jitter.dist = csp::Jitter::Dist::lognormal;
     p.jitter.median_ns = us("median_us");
     p.jitter.sigma = num(*j, "sigma", 0, 0, 5, file, jw);
