@@ -13,7 +13,11 @@
 
 namespace csp {
 
-std::string Kernel::blocked_report() const {
+std::string Kernel::blocked_report() const { return wait_report(nullptr); }
+
+std::string Kernel::wait_chain(const std::string& process) const { return wait_report(&process); }
+
+std::string Kernel::wait_report(const std::string* chain_from) const {
   // Who holds which channel end, to follow a wait to the process it waits for.
   std::unordered_map<const ChannelCore*, std::vector<const ProcessState*>> readers, writers;
   std::vector<const ProcessState*> blocked;
@@ -87,6 +91,32 @@ std::string Kernel::blocked_report() const {
   };
 
   constexpr std::size_t kListed = 50;  // a report is read by a person: the rest is counted
+  if (chain_from) {
+    // From the named process, one wait after another: to the first partner not yet on the
+    // chain, until one waits on no channel's holder here (a timer, another thread's end).
+    const ProcessState* p = nullptr;
+    for (const ProcessState* q = live_head_; q && !p; q = q->live_next_) {
+      if (q->name() == *chain_from) p = q;
+    }
+    if (!p) return fmt::format("process '{}' has ended", *chain_from);
+    std::string r;
+    std::vector<const ProcessState*> seen;
+    while (p && seen.size() < kListed) {
+      seen.push_back(p);
+      if (!r.empty()) r += "; at its other end ";
+      r += fmt::format("'{}' on processor '{}' {}", p->name(), p->processor_->name(), waits_on(*p));
+      const ProcessState* next = nullptr;
+      for (const ProcessState* q : partners(*p)) {
+        if (std::find(seen.begin(), seen.end(), q) == seen.end()) {
+          next = q;
+          break;
+        }
+      }
+      if (!next && !partners(*p).empty()) r += " (back on the chain: a cycle)";
+      p = next;
+    }
+    return r;
+  }
   std::string r = fmt::format("deadlock at t={}: {} process{} blocked, none can run", format_time(now_),
                               blocked.size(), blocked.size() == 1 ? "" : "es");
   for (std::size_t i = 0; i < blocked.size() && i < kListed; ++i) {

@@ -275,6 +275,9 @@ class Kernel {
   std::uint64_t resumes() const { return resumes_; }
   /// Every blocked process with what it waits on, and the wait cycle if there is one.
   std::string blocked_report() const;
+  /// What the named live process waits on, and what that one waits on, and so on: one
+  /// line, for a process that waits while others run (a partial deadlock).
+  std::string wait_chain(const std::string& process) const;
 
   // Used by the primitives (channels, timers, links, compute).
   void schedule(Event* e, Time at) { events_.push(e, at); }
@@ -288,6 +291,7 @@ class Kernel {
   void unlink(ProcessState* p);
 
  private:
+  std::string wait_report(const std::string* chain_from) const;
   bool settle();
   bool settle(Processor& c);
   void drain_posts();

@@ -297,6 +297,21 @@ int run(const RunOptions& o) {
   // The records move; the processes that wrote them have stopped (the kernels do not run
   // again), and a std::map's elements keep their places when it moves.
   const bool actuators_here = !run->records.actuators.empty();
+  // The world steps every millisecond; half a second (or half the run) without a step
+  // is a world that stopped. Not an interrupted run: it ends when asked.
+  // Only a world waiting on a channel: on a stalled machine it may be late, not stopped.
+  double world_stopped_s = -1;
+  std::string world_waits;
+  if (plant && !interrupted && t_end - plant->last_t_s > std::min(0.5, t_end / 2)) {
+    const std::string& world = run->records.plants.begin()->first;
+    for (const auto& x : kernels) {
+      if (const std::string w = x->wait_chain(world); !w.ends_with("has ended")) world_waits = w;
+    }
+    const std::string first = world_waits.substr(0, world_waits.find(';'));
+    if (first.find(" channel '") != std::string::npos || first.find(" ALT over ") != std::string::npos) {
+      world_stopped_s = plant->last_t_s;
+    }
+  }
   if (dist) {
     h.host_name = dist->host();
     h.distributed = dist->report();
@@ -325,6 +340,13 @@ int run(const RunOptions& o) {
   if (o.trace_path.empty()) extra.erase(extra.begin());
   if (o.record_path.empty()) extra.pop_back();
   const int written = write_outputs(merged, summary_file, figure_file, log, extra);
+  // A world that stopped stepping while timers ran on is no deadlock (something can still
+  // happen), but nothing it reports after is the juggle asked for: say where it waits.
+  if (world_stopped_s >= 0) {
+    say("patchpanel: the world stopped at t = {:.3g} s of the {:.3g} s run: {}\n", world_stopped_s, t_end,
+        topology::one_line(world_waits));
+    return 1;
+  }
   if (!lost.empty()) {
     std::string who;
     for (const auto& l : lost) who += (who.empty() ? "'" : ", '") + l + "'";

@@ -116,3 +116,31 @@ TEST_CASE("an unknown processor is named with a capped list of the known ones") 
                        std::invalid_argument);
   CHECK_THROWS_WITH_AS(k.add_processor("n3"), "add_processor: processor 'n3' already exists", std::invalid_argument);
 }
+
+TEST_CASE("a process stuck while timers tick is followed along its waits to the cycle, in one line") {
+  // 'w' writes to 'a', which reads from 'b' first, which reads from 'w' first: stuck for
+  // good, while 'ticker' wakes every microsecond, so the kernel sees no deadlock.
+  test::Net n;
+  csp::Channel<int> wa("wa"), ba("ba"), wb("wb");
+  auto w = [](Out<int> first, Out<int> then) -> Process {
+    co_await first.write(1);
+    co_await then.write(2);
+  };
+  auto a = [](In<int> first, In<int> then) -> Process {
+    (void)co_await first.read();
+    (void)co_await then.read();
+  };
+  auto ticker = []() -> Process {
+    for (csp::Time t = 1'000;; t += 1'000) co_await csp::sleep_until(t);
+  };
+  n.k.spawn(n.p, w(wa.out(), wb.out()), "w");
+  n.k.spawn(n.q, a(ba.in(), wa.in()), "a");
+  n.k.spawn(n.q, read_then_write(wb.in(), ba.out()), "b");
+  n.k.spawn(n.p, ticker(), "ticker");
+  n.k.run_until(50'000);
+  CHECK(n.k.wait_chain("w") ==
+        "'w' on processor 'P' writing channel 'wa'; at its other end 'a' on processor 'Q' reading channel 'ba'; "
+        "at its other end 'b' on processor 'Q' reading channel 'wb' (back on the chain: a cycle)");
+  CHECK(n.k.wait_chain("ticker") == "'ticker' on processor 'P' waiting for a timer");
+  CHECK(n.k.wait_chain("nobody") == "process 'nobody' has ended");
+}

@@ -7,6 +7,7 @@ Each CASE is one ctest test (tests/CMakeLists.txt); every command runs under a t
 import copy
 import json
 import os
+import re
 import resource
 import signal
 import subprocess
@@ -460,6 +461,34 @@ def case_bad_merge():
            "patchpanel: --summary-json: cannot open 'no/such/s.json': No such file or directory")
     expect(["merge", "r.json", "--figure", "f.jpg"], 2,
            "patchpanel: --figure: 'f.jpg' does not end in .png; only PNG is written; see 'patchpanel --help'")
+
+
+def case_world_stopped():
+    """A file whose channels all lost their buffers: the world stops at its first
+    millisecond while timers tick on (no deadlock). It said '0 impacts, 0 drops', exit 0."""
+    with open(yale()) as f:
+        text = "".join('buffer = "none"\n' if line.startswith("buffer = ") else line for line in f)
+    with open("unbuffered.toml", "w") as f:
+        f.write(text)
+    chain = ("'world' on processor 'world' writing channel 'world.joint0->actuator1.sensor'; "
+             "at its other end 'actuator1' on processor 'a1' reading channel 'feedback.torque0->actuator1.command'")
+    status, out, err = pp("run", "unbuffered.toml", "--quiet", "--duration", "2", "--summary-json", "stopped.json")
+    if status != 1 or not err.startswith("patchpanel: the world stopped at t = 0.001 s of the 2 s run: " + chain + "; ") \
+            or err.count("\n") != 1 or not err.endswith("(back on the chain: a cycle)\n"):
+        failures.append(f"unbuffered run: exit {status}, stderr {err!r}")
+    with open("stopped.json") as f:  # the outputs are still written
+        if json.load(f).get("sim_seconds") != 2:
+            failures.append("unbuffered run: the summary is not of the whole run")
+    # On the wall clock, a thread per processor: when it stops depends on the threads; the
+    # chain ends at the world's own thread (its partners run on others).
+    status, out, err = pp("run", "unbuffered.toml", "--quiet", "--duration", "1.5", "--clock", "realtime", "--threads", "0")
+    if status != 1 or not re.fullmatch(r"patchpanel: the world stopped at t = [0-9.e-]+ s of the 1.5 s run: 'world' on "
+                                       r"processor 'world' writing channel 'world\.[a-z_0-9]+->[a-z_0-9.]+'\n", err):
+        failures.append(f"unbuffered run on the wall clock: exit {status}, stderr {err!r}")
+    # The file as shipped says nothing of the kind.
+    status, out, err = pp("run", yale(), "--quiet", "--duration", "1")
+    if status != 0 or err:
+        failures.append(f"the shipped file: exit {status}, stderr {err!r}")
 
 
 def main():
