@@ -268,6 +268,8 @@ int launch(const LaunchOptions& o) {
   } catch (const topology::Error& e) {
     throw UsageError(e.what());
   }
+  // Refused here in one line, not by every node; the nodes inherit it (and say it).
+  run_fifo(o.rt_priority);
   // Every output is opened first, so that a bad path costs no run.
   Output summary(o.summary_path, "--summary-json");
   Output figure(o.figure_path, "--figure");

@@ -93,6 +93,7 @@ struct LaunchOptions {
   std::vector<std::string> addresses;
   std::vector<std::string> settings;  // --set PATH=VALUE, checked here and given to every node
   bool progress = true;
+  int rt_priority = 0;  // SCHED_FIFO for every node (and this process); 0: the default scheduler
 };
 
 /// `patchpanel launch`: one `patchpanel node` per host, on this machine; forwards

@@ -186,6 +186,7 @@ ordered_json to_json(const HostRecord& h) {
   host["cpu_seconds"] = h.cpu_seconds;
   host["threads"] = h.threads;
   host["spin_us"] = h.spin_us;
+  host["rt_priority"] = h.rt_priority;
   if (h.clock_lateness) {
     host["clock_overruns"] = h.clock_lateness->overruns;
     host["clock_worst_lateness_us"] = h.clock_lateness->worst_lateness_us;
@@ -272,6 +273,7 @@ HostRecord read_host_record(const std::string& path) {
   h.cpu_seconds = r.number_in(host, "host", "cpu_seconds", 0, 1e12);
   h.threads = r.count(host, "host", "threads");
   h.spin_us = r.number_in(host, "host", "spin_us", 0, 1e12);
+  if (host.contains("rt_priority")) h.rt_priority = static_cast<int>(r.number_in(host, "host", "rt_priority", 0, 99));
   if (host.contains("clock_overruns")) {
     h.clock_lateness = HostRecord::Clock{r.count(host, "host", "clock_overruns"), r.number(host, "host", "clock_worst_lateness_us")};
   }

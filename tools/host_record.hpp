@@ -35,6 +35,7 @@ struct HostRecord {
   double cpu_seconds = 0;
   std::size_t threads = 1;
   double spin_us = 0;
+  int rt_priority = 0;  // SCHED_FIFO's priority; 0: the default scheduler
   struct Clock {                  // real time on threads: the clocks' own lateness
     std::uint64_t overruns = 0;
     double worst_lateness_us = 0;

@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
+#include <sched.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -64,6 +65,18 @@ bool interrupted() { return g_interrupted != 0; }
 // Whether `path` can be opened for writing (a file made for the test is removed again).
 void check_writable(const std::string& path, const std::string& option) { Output test(path, option); }
 
+void run_fifo(int priority) {
+  if (priority == 0) return;
+  sched_param p{};
+  p.sched_priority = priority;
+  if (sched_setscheduler(0, SCHED_FIFO, &p) != 0) {
+    const int e = errno;
+    throw UsageError(fmt::format("--rt-priority {}: cannot run SCHED_FIFO: {}{}", priority, std::strerror(e),
+                                 e == EPERM ? fmt::format(" (needs root, CAP_SYS_NICE or an rtprio limit: ulimit -r {})", priority)
+                                            : std::string()));
+  }
+}
+
 int run(const RunOptions& o) {
   catch_signals();
   // Options that do not fit together, before anything is read.
@@ -73,8 +86,8 @@ int run(const RunOptions& o) {
   // One kernel in virtual time; in real time one per thread, each processor on the
   // kernel of its thread (a pool of --threads; 0: a thread for every processor).
   const bool realtime = o.clock == "realtime";
-  if (!realtime && (o.threads != 1 || o.spin_us != 0)) {
-    throw UsageError("--threads and --spin-us apply to --clock realtime; virtual time runs on one thread");
+  if (!realtime && (o.threads != 1 || o.spin_us != 0 || o.rt_priority != 0)) {
+    throw UsageError("--threads, --spin-us and --rt-priority apply to --clock realtime; virtual time runs on one thread");
   }
   topology::Registry registry;
   nodes::register_juggler(registry);
@@ -89,6 +102,8 @@ int run(const RunOptions& o) {
   // A node: this host's share of a distributed run, on the wall clock.
   const bool distributed = !o.host.empty();
   if (distributed && !realtime) throw UsageError("node: a distributed run is on the wall clock (--clock realtime)");
+  // Before any thread starts (Cyclone's, the kernels'): they inherit the scheduler.
+  run_fifo(o.rt_priority);
   std::unique_ptr<Distribution> dist;
   if (distributed) dist = std::make_unique<Distribution>(topo, DistributedOptions{o.host, o.addresses, o.wait_s, o.security_dir});
   auto here = [&](const topology::ProcessorSpec& p) { return !dist || dist->local(p.id); };
@@ -267,6 +282,7 @@ int run(const RunOptions& o) {
   h.cpu_seconds = cpu_s;
   h.threads = n_kernels;
   h.spin_us = o.spin_us;
+  h.rt_priority = o.rt_priority;
   if (threads) h.clock_lateness = HostRecord::Clock{threads->overruns(), static_cast<double>(threads->worst_lateness_ns()) * 1e-3};
   h.processor_load.reserve(n_here);
   for (const auto& p : topo.processors) {

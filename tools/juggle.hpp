@@ -22,6 +22,11 @@ struct UsageError : std::runtime_error {
 /// trace) is known to be writable before the run; throws UsageError naming `option`.
 void check_writable(const std::string& path, const std::string& option);
 
+/// This thread, and every thread it starts after, scheduled SCHED_FIFO at `priority`
+/// (1-99): it runs before any thread of the default scheduler whenever it is ready.
+/// 0 does nothing. Refused in one line (UsageError) where the system does not allow it.
+void run_fifo(int priority);
+
 struct RunOptions {
   std::string topology;
   std::vector<std::string> settings;  // --set PATH=VALUE, applied in order (topology::Setting)
@@ -45,6 +50,7 @@ struct RunOptions {
   bool uncalibrated = false;     // --uncalibrated: juggle with the drawings
   double spin_us = 0;        // real time: watch for a message this long before sleeping
   std::size_t threads = 1;  // real time: kernels (threads) to spread processors over; 0: one per processor
+  int rt_priority = 0;      // real time: every thread SCHED_FIFO at this priority (1-99); 0: the default scheduler
   std::vector<std::array<double, 4>> impulses;  // t_s, dv x, y, z
 };
 

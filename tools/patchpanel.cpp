@@ -54,6 +54,10 @@ int main(int argc, char** argv) {
                   "0: one thread per processor")
       ->check(tools::integer_in(0, 256))
       ->capture_default_str();
+  const std::string rt_help =
+      "real time: run every thread SCHED_FIFO at this priority, 1-99, before any ordinary process (needs root, "
+      "CAP_SYS_NICE or `ulimit -r`); 0: the default scheduler";
+  run->add_option("--rt-priority", ro.rt_priority, rt_help)->check(tools::integer_in(0, 99))->capture_default_str();
   run->add_option("--duration", ro.duration_s, "seconds of simulated time")->check(tools::number_in(0.001, 1e7))->capture_default_str();
   run->add_option("--seed", ro.seed, "seed of every random stream (noise, paddle, jitter)")
       ->check(tools::integer_in(0, UINT64_MAX))
@@ -119,6 +123,7 @@ int main(int argc, char** argv) {
   node->add_option("--threads", no.threads, "threads to run this host's processors on; 0: one per processor")
       ->check(tools::integer_in(0, 256))
       ->capture_default_str();
+  node->add_option("--rt-priority", no.rt_priority, rt_help)->check(tools::integer_in(0, 99))->capture_default_str();
   node->add_option("--record", no.record_path, "write this host's record, for `patchpanel merge`")->check(tools::a_path());
   node->add_option("--summary-json", no.summary_path, "write this host's summary as JSON (ground truth only where the plant runs)")->check(tools::a_path());
   node->add_option("--log", no.log_path, "write the CSV log (the host of the plant and the logger only)")->check(tools::a_path());
@@ -150,6 +155,9 @@ int main(int argc, char** argv) {
   launch->add_option("--summary-json", lo.summary_path, "write the run's statistics, merged from every host, as JSON")->check(tools::a_path());
   launch->add_option("--log", lo.log_path, "write the CSV log, merged from the hosts' records")->check(tools::a_path());
   launch->add_option("--figure", lo.figure_path, "write Figure 2 as PNG")->check(tools::ending_in(".png", "PNG"));
+  launch->add_option("--rt-priority", lo.rt_priority, "every node SCHED_FIFO at this priority, 1-99 (as `node --rt-priority`); 0: the default scheduler")
+      ->check(tools::integer_in(0, 99))
+      ->capture_default_str();
   launch->add_flag("--no-predictor", launch_no_predictor, "switch the predictor off");
   launch->add_flag("--quiet", launch_quiet, "no progress line");
   std::string launch_security;
@@ -260,6 +268,7 @@ int main(int argc, char** argv) {
         lo.node_args = {"--duration", fmt::format("{}", launch_duration), "--seed", std::to_string(launch_seed), "--wait",
                         fmt::format("{}", launch_wait)};
         if (launch_no_predictor) lo.node_args.push_back("--no-predictor");
+        if (lo.rt_priority != 0) lo.node_args.insert(lo.node_args.end(), {"--rt-priority", std::to_string(lo.rt_priority)});
         for (const std::string& a : lo.settings) {
           lo.node_args.push_back("--set");
           lo.node_args.push_back(a);

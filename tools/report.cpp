@@ -191,6 +191,7 @@ ordered_json Merge::summary() const {
   bool interrupted = false;
   std::size_t threads = 0;
   double spin_us = 0, cpu_s = 0;
+  int rt_priority = 0;
   std::uint64_t interlock_trips = 0, estimates = 0;
   std::uint32_t actuators_off = 0;
   std::vector<float> late, vision;
@@ -198,6 +199,7 @@ ordered_json Merge::summary() const {
     interrupted = interrupted || h.interrupted;
     threads += h.threads;
     spin_us = std::max(spin_us, h.spin_us);
+    rt_priority = std::max(rt_priority, h.rt_priority);
     cpu_s += h.cpu_seconds;
     for (const auto& [name, a] : h.records.actuators) {
       interlock_trips += a.interlock_trips;
@@ -233,6 +235,7 @@ ordered_json Merge::summary() const {
   j["actuators_torque_off"] = actuators_off;
   j["threads"] = threads;
   j["spin_us"] = spin_us;
+  j["rt_priority"] = rt_priority;
   // Appended, not looked up: ordered_json's operator[] searches linearly, and the ids are
   // unique already (a network of 100,000 processors made this quadratic).
   ordered_json load = ordered_json::object();
@@ -294,7 +297,8 @@ ordered_json Merge::summary() const {
                         {"wall_seconds", h.wall_seconds},
                         {"cpu_seconds", h.cpu_seconds},
                         {"cpu_fraction_of_one_core", h.cpu_seconds / std::max(1e-9, h.wall_seconds)},
-                        {"threads", h.threads}};
+                        {"threads", h.threads},
+                        {"rt_priority", h.rt_priority}};
       for (const auto& [k, v] : h.distributed.items()) x[k] = v;
       if (const auto it = h.distributed.find("lost_hosts"); it != h.distributed.end()) {
         for (const auto& l : *it) lost.push_back(l.get<std::string>());
@@ -313,7 +317,8 @@ ordered_json Merge::summary() const {
                       {"wall_seconds", h.wall_seconds},
                       {"cpu_seconds", h.cpu_seconds},
                       {"threads", h.threads},
-                      {"spin_us", h.spin_us}});
+                      {"spin_us", h.spin_us},
+                      {"rt_priority", h.rt_priority}});
     }
     j["hosts"] = std::move(each);
   }

@@ -252,6 +252,14 @@ def case_bad_input():
            f"patchpanel: --calibration: File does not exist: {missing}; see 'patchpanel --help'")
     expect(["launch", f, "--calibration", f, "--uncalibrated"],
            "patchpanel: --calibration excludes --uncalibrated; see 'patchpanel --help'")
+    # SCHED_FIFO not allowed: launch says it once, before any node starts (the shipped
+    # file: this test's own directory is not the unprivileged user's to read).
+    if os.geteuid() == 0:
+        st, so, se = run(["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups", PATCHPANEL, "launch",
+                          os.path.join(SOURCE, "topology", "yale_juggler_hosts.toml"), "--rt-priority", "5", "--duration", "1"], timeout=30)
+        if st != 2 or se != ("patchpanel: --rt-priority 5: cannot run SCHED_FIFO: Operation not permitted (needs root, "
+                             "CAP_SYS_NICE or an rtprio limit: ulimit -r 5)\n"):
+            fail(f"launch --rt-priority without the right: exit {st}, stderr {se!r}")
     # A host missing: one line naming it after --wait.
     st, _, se = run([PATCHPANEL, "node", f, "--host", "vision", "--wait", "2", "--duration", "1"], timeout=30)
     if st != 2 or not se.startswith("patchpanel: host") or "not seen within 2 s" not in se or se.count("\n") != 1:

@@ -491,6 +491,52 @@ def case_world_stopped():
         failures.append(f"the shipped file: exit {status}, stderr {err!r}")
 
 
+def as_unprivileged():
+    """A prefix that runs a command without the right to SCHED_FIFO, or None if there is none."""
+    if os.geteuid() == 0:
+        return ["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups"]
+    return [] if resource.getrlimit(resource.RLIMIT_RTPRIO)[0] == 0 else None
+
+
+def case_rt_priority():
+    """--rt-priority N: every thread of a real-time run SCHED_FIFO at N, said in the
+    summary; refused in one line with the virtual clock, out of range, or not allowed."""
+    for f in ("rt.json",):
+        if os.path.exists(f):
+            os.remove(f)
+    p = subprocess.Popen([PATCHPANEL, "run", yale(), "--clock", "realtime", "--threads", "2", "--rt-priority", "7",
+                          "--duration", "2.5", "--quiet", "--summary-json", "rt.json"],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    time.sleep(1.5)
+    try:
+        tids = [int(t) for t in os.listdir(f"/proc/{p.pid}/task")]
+        got = sorted((os.sched_getscheduler(t), os.sched_getparam(t).sched_priority) for t in tids)
+    except (FileNotFoundError, ProcessLookupError) as e:
+        got = [str(e)]
+    _, err = p.communicate(timeout=30)
+    if len(got) < 3 or any(g != (os.SCHED_FIFO, 7) for g in got):  # the main thread and two kernels
+        failures.append(f"--rt-priority 7: the threads' (policy, priority): {got}")
+    if p.returncode != 0 or err:
+        failures.append(f"--rt-priority 7: exit {p.returncode}, stderr {err!r}")
+    else:
+        with open("rt.json") as f:
+            if json.load(f).get("rt_priority") != 7:
+                failures.append("--rt-priority 7: the summary does not say it")
+    expect(["run", yale(), "--rt-priority", "7", "--duration", "1"], 2,
+           "patchpanel: --threads, --spin-us and --rt-priority apply to --clock realtime; virtual time runs on one thread")
+    for v in ("100", "-1", "1.5"):
+        expect(["run", yale(), "--clock", "realtime", "--rt-priority", v, "--duration", "1"], 2,
+               f"patchpanel: --rt-priority: '{v}' is not a whole number from 0 to 99; see 'patchpanel --help'")
+    prefix = as_unprivileged()
+    if prefix is not None:
+        got = subprocess.run(prefix + [PATCHPANEL, "run", yale(), "--clock", "realtime", "--rt-priority", "7", "--duration", "1",
+                                       "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=30)
+        line = ("patchpanel: --rt-priority 7: cannot run SCHED_FIFO: Operation not permitted (needs root, CAP_SYS_NICE or an "
+                "rtprio limit: ulimit -r 7)\n")
+        if got.returncode != 2 or got.stderr.decode() != line or got.stdout:
+            failures.append(f"--rt-priority without the right: exit {got.returncode}, stderr {got.stderr!r}")
+
+
 def main():
     global PATCHPANEL, SOURCE
     case, PATCHPANEL, SOURCE, work = sys.argv[1], os.path.abspath(sys.argv[2]), os.path.abspath(sys.argv[3]), sys.argv[4]
