@@ -147,7 +147,7 @@ def case_outputs_first():
     expect(["commstime", "--loops", "10", "--trace", os.path.join(missing, "c.json")], 2,
            f"patchpanel: --trace: cannot open '{os.path.join(missing, 'c.json')}': No such file or directory")
     expect(["run", yale(), "--threads", "2"], 2,
-           "patchpanel: --threads and --spin-us apply to --clock realtime; virtual time runs on one thread")
+           "patchpanel: --threads, --spin-us and --rt-priority apply to --clock realtime; virtual time runs on one thread")
 
 
 def case_keep_inputs():
