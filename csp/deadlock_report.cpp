@@ -17,6 +17,13 @@ std::string Kernel::blocked_report() const { return wait_report(nullptr); }
 
 std::string Kernel::wait_chain(const std::string& process) const { return wait_report(&process); }
 
+bool Kernel::waits_on_channel(const std::string& process) const {
+  for (const ProcessState* p = live_head_; p; p = p->live_next_) {
+    if (p->name() == process) return p->wait_ == WaitKind::read || p->wait_ == WaitKind::write || p->wait_ == WaitKind::alt;
+  }
+  return false;
+}
+
 std::string Kernel::wait_report(const std::string* chain_from) const {
   // Who holds which channel end, to follow a wait to the process it waits for.
   std::unordered_map<const ChannelCore*, std::vector<const ProcessState*>> readers, writers;
@@ -105,14 +112,12 @@ std::string Kernel::wait_report(const std::string* chain_from) const {
       seen.push_back(p);
       if (!r.empty()) r += "; at its other end ";
       r += fmt::format("'{}' on processor '{}' {}", p->name(), p->processor_->name(), waits_on(*p));
-      const ProcessState* next = nullptr;
-      for (const ProcessState* q : partners(*p)) {
-        if (std::find(seen.begin(), seen.end(), q) == seen.end()) {
-          next = q;
-          break;
-        }
-      }
-      if (!next && !partners(*p).empty()) r += " (back on the chain: a cycle)";
+      const std::vector<const ProcessState*> others = partners(*p);
+      const auto next_it = std::find_if(others.begin(), others.end(), [&](const ProcessState* q) {
+        return std::find(seen.begin(), seen.end(), q) == seen.end();
+      });
+      const ProcessState* next = next_it == others.end() ? nullptr : *next_it;
+      if (!next && !others.empty()) r += " (back on the chain: a cycle)";
       p = next;
     }
     return r;

@@ -278,6 +278,8 @@ class Kernel {
   /// What the named live process waits on, and what that one waits on, and so on: one
   /// line, for a process that waits while others run (a partial deadlock).
   std::string wait_chain(const std::string& process) const;
+  /// Whether the named live process waits on a channel (a read, a write, an ALT).
+  bool waits_on_channel(const std::string& process) const;
 
   // Used by the primitives (channels, timers, links, compute).
   void schedule(Event* e, Time at) { events_.push(e, at); }

@@ -313,19 +313,18 @@ int run(const RunOptions& o) {
   // The records move; the processes that wrote them have stopped (the kernels do not run
   // again), and a std::map's elements keep their places when it moves.
   const bool actuators_here = !run->records.actuators.empty();
-  // The world steps every millisecond; half a second (or half the run) without a step
-  // is a world that stopped. Not an interrupted run: it ends when asked.
-  // Only a world waiting on a channel: on a stalled machine it may be late, not stopped.
+  // The world steps every millisecond: half a second (or half the run) without a step,
+  // waiting on a channel, is a world that stopped (on a stalled machine it may be late,
+  // waiting for its timer; an interrupted run ends when asked).
   double world_stopped_s = -1;
   std::string world_waits;
   if (plant && !interrupted && t_end - plant->last_t_s > std::min(0.5, t_end / 2)) {
     const std::string& world = run->records.plants.begin()->first;
     for (const auto& x : kernels) {
-      if (const std::string w = x->wait_chain(world); !w.ends_with("has ended")) world_waits = w;
-    }
-    const std::string first = world_waits.substr(0, world_waits.find(';'));
-    if (first.find(" channel '") != std::string::npos || first.find(" ALT over ") != std::string::npos) {
-      world_stopped_s = plant->last_t_s;
+      if (x->waits_on_channel(world)) {
+        world_waits = x->wait_chain(world);
+        world_stopped_s = plant->last_t_s;
+      }
     }
   }
   if (dist) {
